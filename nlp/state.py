@@ -1,0 +1,608 @@
+"""The NLP of one wrapping state at fixed wrapping degree f, and the `State` it returns.
+
+Geometry (model.md §1-2). Lengths in units of a = L/(2 pi), energies in kappa2/a. The membrane runs
+from the far left to the far right; the particle sits on it and is traversed counterclockwise:
+
+* region 3 (contact, length 2 pi f): psi from alpha_L (left contact edge, at the origin) to
+  alpha_R (right contact edge); membrane and particle coincide there, bending rigidity k + 1;
+* region 1 (free particle, length 2 pi (1 - f)): psi from alpha_R to alpha_L + 2 pi, rigidity k;
+* region 2 (outer membrane), left and right: a Fourier "near" segment next to each contact edge,
+  rigidity 1, tension sigma-bar. Two far-field treatments (``outer``):
+
+  - ``"tail"`` (default): the near segment has a fixed length ``outer_length``; beyond it the
+    membrane is free, so it is exactly the semi-infinite solution of model.md §4 with the angle
+    beta at the junction, of energy 4 sqrt(2 sigma) sin^2(beta/4). Exponentially exact far field.
+  - ``"paper"``: the paper's choice. psi = 0 at the far end (beta = 0), the segment length is a
+    decision variable fixed by a prescribed horizontal projection (20 a).
+
+Decision variables: the sine amplitudes of every region, the edge angles and (paper) the outer
+lengths; the rigid particle instead has its rotation theta and the arclength s0 of the contact
+start on its frozen contour. Parameters (never rebuilt): f, v, k, sigma, the contact centre of a
+symmetric rigid state, the rigid shape's harmonics, and the non-penetration assignment.
+
+Non-penetration (the ``contact`` variant, used when a solve without it lets the membrane cross
+the particle): each outer-membrane node i gets the inequality (p_i - q_j) . n_j >= 0, with q_j, n_j
+the position and outward normal of its nearest free-particle node j. The assignment j(i) is a
+parameter (a one-hot matrix) updated between re-solves until it no longer changes; rows of nodes
+far from the particle, or within ``EDGE_GAP`` of a contact edge, are switched off by their bounds.
+
+Symmetric branches are solved by their own half-size NLP (mirror-symmetric variables only); in it
+the vertical closure is identically satisfied and is dropped, which keeps the constraint Jacobian
+of full rank. At v = 1 the only admissible shape is the circle (the area constraint's gradient
+vanishes there), so v = 1 is solved as the rigid circle: the particle cannot deform, its bending
+is a constant, ΔE_el contains only the membrane and the contact term (see docs/numerics.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import geometry
+from .fourier import SineRegion
+from .free_shape import FreeShape, free_shape
+from .particle import Particle
+from .validation import check_modes, check_tension, check_wrapping_degree
+
+TWO_PI = 2.0 * math.pi
+#: Membrane nodes farther than this from the particle (a) get no non-penetration row.
+CONTACT_REACH = 0.3
+#: Harmonics of a rigid shape's tangent angle Psi(s) = s + sum b_m sin(2 m s).
+SHAPE_MODES = 40
+#: Membrane nodes closer than this (arclength, a) to the contact edge are not tested for contact.
+EDGE_GAP = 0.01
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Discretisation choices (one CasADi solver per distinct value, see :func:`problem`).
+
+    Attributes:
+        modes: sine modes N per region (the paper: 80).
+        nodes: Gauss-Legendre nodes per region (default 2 N + 20).
+        outer: ``"tail"`` or ``"paper"`` (module docstring).
+        outer_length: length of each Fourier near segment for ``outer="tail"`` (a).
+        projection: horizontal projection of each outer membrane for ``outer="paper"`` (a).
+    """
+
+    modes: int = 80
+    nodes: int | None = None
+    outer: str = "tail"
+    outer_length: float = 3.0
+    projection: float = 20.0
+
+    def __post_init__(self) -> None:
+        check_modes(self.modes)
+        if self.nodes is None:
+            object.__setattr__(self, "nodes", 2 * self.modes + 20)
+        if self.outer not in ("tail", "paper"):
+            raise ValueError(f"outer must be 'tail' or 'paper', got {self.outer!r}")
+        if not self.outer_length > 0 or not self.projection > 0:
+            raise ValueError("outer_length and projection must be > 0")
+
+
+# ----------------------------------------------------------------------------- variable layout
+
+def _layout(kind: str, n: int) -> dict[str, slice]:
+    """Slices of the full decision vector (the asymmetric problem's) for each variable."""
+    names = (["alpha_L", "alpha_R", "a3", "a1"] if kind == "elastic" else ["theta", "s0"])
+    names += ["mL", "mR", "beta_L", "beta_R", "len_L", "len_R"]
+    sizes = {"a3": n, "a1": n, "mL": n, "mR": n}
+    out, i = {}, 0
+    for name in names:
+        size = sizes.get(name, 1)
+        out[name] = slice(i, i + size)
+        i += size
+    return out
+
+
+def _size(layout: dict[str, slice]) -> int:
+    return max(s.stop for s in layout.values())
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A built NLP: the Ipopt solver plus what is needed to encode guesses and decode results."""
+
+    kind: str                 # "elastic" (with or without area) or "rigid"
+    area: bool
+    symmetric: bool
+    numerics: Numerics
+    solver: ca.Function
+    constraints: ca.Function  # (w, p) -> g, for the independent residual check
+    expand: ca.Function       # w (reduced) -> full variable vector
+    reduce: np.ndarray        # full -> w, a selection matrix (least squares for symmetric maps)
+    layout: dict[str, slice]
+    n_w: int
+    n_g: int
+    g_contact: slice          # rows of the non-penetration constraints (L nodes, then R)
+    contact: bool
+    n_p: int
+    region: SineRegion = field(repr=False)
+    node_xy: ca.Function = field(repr=False)  # (w, p) -> membrane L, R and particle nodes
+
+
+def _param_layout(n_nodes: int, contact: bool) -> dict[str, slice]:
+    names = [("f", 1), ("v", 1), ("k", 1), ("sigma", 1), ("s_c", 1), ("shape", SHAPE_MODES)]
+    if contact:
+        names += [("W_L", n_nodes * n_nodes), ("W_R", n_nodes * n_nodes)]
+    out, i = {}, 0
+    for name, size in names:
+        out[name] = slice(i, i + size)
+        i += size
+    return out
+
+
+def _tail_energy(beta, sigma):
+    """Energy of a free semi-infinite membrane leaving at angle beta (model.md §4)."""
+    return 4.0 * ca.sqrt(2.0 * sigma) * ca.sin(beta / 4.0) ** 2
+
+
+def _rigid_psi(s, b):
+    m = np.arange(1, SHAPE_MODES + 1, dtype=float)
+    return s + ca.mtimes(ca.sin(2.0 * ca.mtimes(s, m[None, :])), b)
+
+
+def _rigid_dpsi(s, b):
+    m = np.arange(1, SHAPE_MODES + 1, dtype=float)
+    return 1.0 + ca.mtimes(ca.cos(2.0 * ca.mtimes(s, m[None, :])), 2.0 * m * b)
+
+
+@lru_cache(maxsize=32)
+def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
+            contact: bool = False) -> Problem:
+    """Build (once, cached) the NLP of a wrapping state.
+
+    ``kind`` is ``"elastic"`` or ``"rigid"``; ``area`` adds the area constraint (elastic only);
+    ``symmetric`` restricts to mirror-symmetric states; ``contact`` adds the non-penetration
+    rows (module docstring).
+    """
+    n, q = numerics.modes, numerics.nodes
+    reg = SineRegion(n, q)
+    lay = _layout(kind, n)
+    n_full = _size(lay)
+    play = _param_layout(q, contact)
+    n_p = max(s.stop for s in play.values())
+    p = ca.MX.sym("p", n_p)
+    f, v, k, sigma = (p[play[name]] for name in ("f", "v", "k", "sigma"))
+    l3, l1 = TWO_PI * f, TWO_PI * (1.0 - f)
+    sign = (-1.0) ** np.arange(1, n + 1)
+
+    # -- the reduced decision vector w and its expansion to the full set of variables
+    if not symmetric:
+        w = ca.MX.sym("w", n_full)
+        full = w
+        reduce = np.eye(n_full)
+    else:
+        even = np.arange(2, n + 1, 2) - 1          # indices of even j (j = 2, 4, ...)
+        parts = {}
+        names = (["alpha", "a3e", "a1e"] if kind == "elastic" else []) + ["mL", "beta", "len"]
+        sizes = {"a3e": len(even), "a1e": len(even), "mL": n}
+        i, blocks = 0, {}
+        for name in names:
+            blocks[name] = slice(i, i + sizes.get(name, 1))
+            i += sizes.get(name, 1)
+        w = ca.MX.sym("w", i)
+        parts = {name: w[s] for name, s in blocks.items()}
+        pieces = {}
+        if kind == "elastic":
+            pieces["alpha_L"] = -parts["alpha"]
+            pieces["alpha_R"] = parts["alpha"]
+            e_mat = np.zeros((n, len(even)))
+            e_mat[even, np.arange(len(even))] = 1.0
+            pieces["a3"] = ca.mtimes(e_mat, parts["a3e"])
+            pieces["a1"] = ca.mtimes(e_mat, parts["a1e"])
+        else:
+            pieces["theta"] = ca.MX(1, 1)
+            pieces["s0"] = ca.MX(1, 1)
+        pieces["mL"] = parts["mL"]
+        pieces["mR"] = sign * parts["mL"]
+        pieces["beta_L"] = parts["beta"]
+        pieces["beta_R"] = -parts["beta"]
+        pieces["len_L"] = parts["len"]
+        pieces["len_R"] = parts["len"]
+        full = ca.vertcat(*[pieces[name] for name in lay])
+        # full -> w: pick the left/primary copies
+        reduce = np.zeros((i, n_full))
+        if kind == "elastic":
+            reduce[blocks["alpha"].start, lay["alpha_R"].start] = 1.0
+            for jj, idx in enumerate(even):
+                reduce[blocks["a3e"].start + jj, lay["a3"].start + idx] = 1.0
+                reduce[blocks["a1e"].start + jj, lay["a1"].start + idx] = 1.0
+        for jj in range(n):
+            reduce[blocks["mL"].start + jj, lay["mL"].start + jj] = 1.0
+        reduce[blocks["beta"].start, lay["beta_L"].start] = 1.0
+        reduce[blocks["len"].start, lay["len_L"].start] = 1.0
+    var = {name: full[s] for name, s in lay.items()}
+
+    # -- the particle
+    g_eq = []
+    tau = reg.tau
+    if kind == "elastic":
+        aL, aR = var["alpha_L"], var["alpha_R"]
+        psi3 = reg.angles(aL, aR, var["a3"])
+        psi1 = reg.angles(aR, aL + TWO_PI, var["a1"])
+        c3, s3, c1, s1 = ca.cos(psi3), ca.sin(psi3), ca.cos(psi1), ca.sin(psi1)
+        x_r, z_r = reg.integral(c3, l3), reg.integral(s3, l3)
+        energy = (k / 2.0 * reg.bending(aR, aL + TWO_PI, var["a1"], l1)
+                  + (k + 1.0) / 2.0 * reg.bending(aL, aR, var["a3"], l3)
+                  + sigma / 2.0 * (l3 - x_r))
+        g_eq.append(x_r + reg.integral(c1, l1))
+        if not symmetric:
+            g_eq.append(z_r + reg.integral(s1, l1))
+        x3, z3 = reg.positions(c3, s3, l3)
+        x1, z1 = reg.positions(c1, s1, l1)
+        x1, z1 = x1 + x_r, z1 + z_r
+        if area:
+            a_tot = 0.5 * (reg.integral(x3 * s3 - z3 * c3, l3)
+                           + reg.integral(x1 * s1 - z1 * c1, l1))
+            g_eq.append(a_tot - math.pi * v)
+        # particle nodes facing the outer membrane: region 1
+        part_x, part_z, part_psi = x1, z1, psi1
+    else:
+        b = p[play["shape"]]
+        s_c = p[play["s_c"]]
+        if symmetric:
+            s0 = s_c - math.pi * f
+            theta = -_rigid_psi(s_c, b)
+        else:
+            s0, theta = var["s0"], var["theta"]
+        s_nodes = s0 + l3 * tau
+        psi3 = theta + _rigid_psi(s_nodes, b)
+        aL = theta + _rigid_psi(s0, b)
+        aR = theta + _rigid_psi(s0 + l3, b)
+        c3 = ca.cos(psi3)
+        x_r, z_r = reg.integral(c3, l3), reg.integral(ca.sin(psi3), l3)
+        energy = 0.5 * reg.integral(_rigid_dpsi(s_nodes, b) ** 2, l3) + sigma / 2.0 * (l3 - x_r)
+        # region 1 of the frozen contour, from the right edge round to the left edge
+        s1_nodes = s0 + l3 + l1 * tau
+        psi1 = theta + _rigid_psi(s1_nodes, b)
+        c1, s1 = ca.cos(psi1), ca.sin(psi1)
+        x1, z1 = reg.positions(c1, s1, l1)
+        part_x, part_z, part_psi = x1 + x_r, z1 + z_r, psi1
+    alpha_L, alpha_R = aL, aR
+
+    # -- the outer membranes
+    bL, bR, lL, lR = var["beta_L"], var["beta_R"], var["len_L"], var["len_R"]
+    psiL = reg.angles(bL, alpha_L, var["mL"])     # far end -> left edge
+    psiR = reg.angles(alpha_R, bR, var["mR"])     # right edge -> far end
+    cL, sL, cR, sR = ca.cos(psiL), ca.sin(psiL), ca.cos(psiR), ca.sin(psiR)
+    projL, projR = reg.integral(cL, lL), reg.integral(cR, lR)
+    energy += 0.5 * (reg.bending(bL, alpha_L, var["mL"], lL)
+                     + reg.bending(alpha_R, bR, var["mR"], lR))
+    energy += sigma / 2.0 * ((lL - projL) + (lR - projR))
+    if numerics.outer == "tail":
+        energy += _tail_energy(bL, sigma) + _tail_energy(bR, sigma)
+    else:
+        g_eq.append(projL - numerics.projection)
+        if not symmetric:
+            g_eq.append(projR - numerics.projection)
+
+    # -- node positions of the outer membranes and the non-penetration rows (module docstring)
+    xL, zL = reg.positions(cL, sL, lL)
+    xL, zL = xL - projL, zL - reg.integral(sL, lL)   # left edge at the origin
+    xR, zR = reg.positions(cR, sR, lR)
+    xR, zR = xR + x_r, zR + z_r
+    g_contact = []
+    if contact:
+        sides = [("L", xL, zL), ("R", xR, zR)] if not symmetric else [("L", xL, zL)]
+        for side, mx, mz in sides:
+            sel = ca.reshape(p[play[f"W_{side}"]], q, q)   # row i: one-hot particle node of i
+            qx, qz, qpsi = (ca.mtimes(sel, a) for a in (part_x, part_z, part_psi))
+            g_contact.append((mx - qx) * ca.sin(qpsi) - (mz - qz) * ca.cos(qpsi))
+    g = ca.vertcat(*g_eq, *g_contact)
+    n_eq = len(g_eq)
+    nlp = {"x": w, "p": p, "f": energy, "g": g}
+    opts = {
+        "print_time": False,
+        "calc_lam_p": True,
+        "ipopt": {
+            "print_level": 0, "sb": "yes", "tol": 1e-10, "constr_viol_tol": 1e-11,
+            "max_iter": 300, "mu_strategy": "adaptive", "bound_relax_factor": 0.0,
+        },
+    }
+    solver = ca.nlpsol(f"state_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", "ipopt",
+                       nlp, opts)
+    constraints = ca.Function("g", [w, p], [g])
+    node_xy = ca.Function("nodes", [w, p], [ca.horzcat(xL, zL), ca.horzcat(xR, zR),
+                                          ca.horzcat(part_x, part_z)])
+    expand = ca.Function("expand", [w], [full])
+    return Problem(kind, area, symmetric, numerics, solver, constraints, expand, reduce, lay,
+                   int(w.numel()), int(g.numel()), slice(n_eq, int(g.numel())), contact, n_p, reg,
+                   node_xy)
+
+
+# ----------------------------------------------------------------------------- the State
+
+
+@dataclass
+class State:
+    """One solved wrapping state. Energies in kappa2/a, angles in rad, lengths in a.
+
+    Attributes:
+        f, sigma: the wrapping degree and tension it was solved at.
+        dE_el: E_el(f) - E_el^0.
+        gamma_eq: (1/pi) d dE_el/df, from Ipopt's multiplier of the parameter f.
+        psi_left, psi_right: membrane tangent angles at the contact edges.
+        asymmetry: |psi_left + psi_right| / pi (0 for mirror-symmetric states).
+        tilt_deg: angle between the particle's long principal axis and the far-field membrane.
+        residual: max violation of the state's constraints, re-evaluated at the solution.
+        crossing: True if the membrane crosses the particle or itself (geometric check).
+        converged: Ipopt succeeded, residual < 1e-8 and no crossing.
+        particle_xy: closed particle contour (n, 2); membrane_xy: membrane polyline (m, 2),
+            left far end to right far end.
+    """
+
+    particle: Particle
+    f: float
+    sigma: float
+    symmetric: bool
+    dE_el: float
+    gamma_eq: float
+    psi_left: float
+    psi_right: float
+    asymmetry: float
+    tilt_deg: float
+    residual: float
+    crossing: bool
+    iterations: int
+    converged: bool
+    status: str
+    solve_s: float
+    particle_xy: np.ndarray = field(repr=False)
+    membrane_xy: np.ndarray = field(repr=False)
+    x_full: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+    numerics: Numerics = field(repr=False)
+    contact_center: float | None = None
+    assignment: dict = field(default_factory=dict, repr=False)
+    membrane_parts: dict = field(default_factory=dict, repr=False)
+
+
+# ----------------------------------------------------------------------------- solving
+
+
+def _kind(particle: Particle) -> tuple[str, bool]:
+    if particle.rigid or particle.circular:
+        return "rigid", False
+    return "elastic", particle.reduced_area is not None
+
+
+def _shape_of(particle: Particle) -> FreeShape:
+    return free_shape(particle.reduced_area, modes=SHAPE_MODES)
+
+
+def _params(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,
+            s_c: float, assignment: dict) -> np.ndarray:
+    q = prob.numerics.nodes
+    play = _param_layout(q, prob.contact)
+    p = np.zeros(prob.n_p)
+    p[play["f"]] = f
+    p[play["v"]] = particle.reduced_area if particle.reduced_area is not None else 1.0
+    p[play["k"]] = 0.0 if math.isinf(particle.stiffness_ratio) else particle.stiffness_ratio
+    p[play["sigma"]] = sigma
+    p[play["s_c"]] = s_c
+    b = np.zeros(SHAPE_MODES)
+    b[: len(shape.coeffs)] = shape.coeffs[:SHAPE_MODES]
+    p[play["shape"]] = b
+    if prob.contact:
+        for side, nearest in assignment.items():
+            sel = np.zeros((q, q))
+            rows = np.flatnonzero(nearest >= 0)
+            sel[rows, nearest[rows]] = 1.0
+            p[play[f"W_{side}"]] = sel.ravel(order="F")
+    return p
+
+
+def _fit_amplitudes(reg: SineRegion, psi_nodes: np.ndarray, psi0: float, psil: float):
+    resid = psi_nodes - (psi0 + (psil - psi0) * reg.tau)
+    return np.linalg.lstsq(reg.basis, resid, rcond=None)[0]
+
+
+def _tail_angle(beta0: float, sigma: float, t: np.ndarray) -> np.ndarray:
+    """Exact free-membrane angle at distance t from where it has angle beta0 (model.md §4)."""
+    return 4.0 * np.arctan(np.tan(beta0 / 4.0) * np.exp(-t * math.sqrt(sigma / 2.0)))
+
+
+def _cold_guess(prob: Problem, shape: FreeShape, sigma: float, f: float, s_c: float) -> np.ndarray:
+    """A full-variable starting point: the free shape with the contact centred at s_c, the
+    exact free-membrane solutions outside."""
+    reg, lay, num = prob.region, prob.layout, prob.numerics
+    x = np.zeros(_size(lay))
+    l3, l1 = TWO_PI * f, TWO_PI * (1.0 - f)
+    s0 = s_c - math.pi * f
+    theta = -float(shape.tangent(np.array([s_c]))[0])
+    aL = theta + float(shape.tangent(np.array([s0]))[0])
+    aR = theta + float(shape.tangent(np.array([s0 + l3]))[0])
+    if prob.kind == "elastic":
+        x[lay["alpha_L"]], x[lay["alpha_R"]] = aL, aR
+        x[lay["a3"]] = _fit_amplitudes(reg, theta + shape.tangent(s0 + l3 * reg.tau), aL, aR)
+        x[lay["a1"]] = _fit_amplitudes(reg, theta + shape.tangent(s0 + l3 + l1 * reg.tau),
+                                       aR, aL + TWO_PI)
+    else:
+        x[lay["theta"]], x[lay["s0"]] = theta, s0
+    length = num.outer_length if num.outer == "tail" else num.projection
+    t = length * reg.tau
+    psiL = _tail_angle(aL, sigma, length - t)
+    psiR = _tail_angle(aR, sigma, t)
+    bL = float(_tail_angle(aL, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
+    bR = float(_tail_angle(aR, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
+    x[lay["mL"]] = _fit_amplitudes(reg, psiL, bL, aL)
+    x[lay["mR"]] = _fit_amplitudes(reg, psiR, aR, bR)
+    x[lay["beta_L"]], x[lay["beta_R"]] = bL, bR
+    x[lay["len_L"]] = x[lay["len_R"]] = length
+    return x
+
+
+def _bounds(prob: Problem, f: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds on the reduced variables: fixed lengths (tail) or fixed far angles (paper)."""
+    lay, num = prob.layout, prob.numerics
+    lo = np.full(_size(lay), -np.inf)
+    hi = np.full(_size(lay), np.inf)
+    if num.outer == "tail":
+        for name in ("len_L", "len_R"):
+            lo[lay[name]] = hi[lay[name]] = num.outer_length
+    else:
+        for name in ("beta_L", "beta_R"):
+            lo[lay[name]] = hi[lay[name]] = 0.0
+        for name in ("len_L", "len_R"):
+            lo[lay[name]] = 0.5 * num.projection
+    # map to reduced variables (the selection picks primary copies)
+    sel = prob.reduce
+    lo_w = np.array([lo[np.argmax(r)] for r in sel])
+    hi_w = np.array([hi[np.argmax(r)] for r in sel])
+    return lo_w, hi_w
+
+
+def solve_state(particle: Particle, sigma: float, f: float, *, modes: int = 80,
+                guess: State | None = None, symmetric: bool = False,
+                contact_center: float | None = None, outer: str = "tail",
+                numerics: Numerics | None = None) -> State:
+    """Minimise the elastic energy of the wrapping state at wrapping degree ``f``.
+
+    Args:
+        particle: the particle (v, k; rigid for k = inf).
+        sigma: membrane tension sigma-bar > 0.
+        f: wrapping degree in (0, 1).
+        modes: sine modes per region (ignored if ``numerics`` is given).
+        guess: an earlier State to warm-start from (its variables and multipliers).
+        symmetric: restrict to mirror-symmetric states (the half-size NLP).
+        contact_center: arclength on the free contour where the contact is centred for the cold
+            start (and, for symmetric rigid states, exactly): pi/2 = flat side (default),
+            0 = tip. Free shapes have their tips at s = 0 and pi.
+        outer: ``"tail"`` or ``"paper"`` far-field treatment (ignored if ``numerics`` given).
+        numerics: full discretisation choices.
+
+    Returns:
+        The :class:`State`; check ``converged`` (a failed solve is returned, flagged).
+    """
+    sigma = check_tension(sigma)
+    f = check_wrapping_degree(f)
+    if numerics is None:
+        numerics = Numerics(modes=check_modes(modes), outer=outer)
+    kind, area = _kind(particle)
+    if kind == "rigid" and (particle.circular or particle.reduced_area is None):
+        symmetric = True                       # a circle has no asymmetric branch to find
+    shape = _shape_of(particle)
+    if contact_center is None:
+        contact_center = guess.contact_center if guess is not None else math.pi / 2.0
+    warm = guess is not None and guess.numerics == numerics
+    contact = warm and bool(guess.assignment) and guess.symmetric == symmetric
+    prob = problem(kind, area, symmetric, numerics, contact)
+    if warm:
+        x_full = guess.x_full.copy()
+        lam_g = guess.lam_g if guess.symmetric == symmetric else None
+    else:
+        x_full, lam_g = _cold_guess(prob, shape, sigma, f, contact_center), None
+    t0 = time.perf_counter()
+    if contact:
+        state = _solve_contact(prob, particle, shape, sigma, f, contact_center, x_full, lam_g,
+                               guess.assignment, 0)
+    else:
+        state = _solve(prob, particle, shape, sigma, f, contact_center, x_full, lam_g, {})
+        if state.crossing:
+            # the membrane entered the particle: switch the non-penetration rows on
+            prob = problem(kind, area, symmetric, numerics, True)
+            state = _solve_contact(prob, particle, shape, sigma, f, contact_center,
+                                   state.x_full, None, None, state.iterations, start=state)
+    state.solve_s = time.perf_counter() - t0
+    return state
+
+
+def _solve(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,
+           s_c: float, x_full: np.ndarray, lam_g: np.ndarray | None,
+           assignment: dict) -> State:
+    """One Ipopt solve from a full-variable starting point."""
+    lbx, ubx = _bounds(prob, f)
+    p = _params(prob, particle, shape, sigma, f, s_c, assignment)
+    lbg, ubg = np.zeros(prob.n_g), np.zeros(prob.n_g)
+    if prob.contact:
+        ubg[prob.g_contact] = np.inf
+        active = np.concatenate([assignment[side] >= 0 for side in _sides(prob)])
+        lbg[prob.g_contact] = np.where(active, 0.0, -np.inf)
+    args = dict(x0=prob.reduce @ x_full, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    if lam_g is not None and len(lam_g) == prob.n_g:
+        args["lam_g0"] = lam_g
+    sol = prob.solver(**args)
+    stats = prob.solver.stats()
+    w = np.array(sol["x"]).ravel()
+    state = _decode(prob, particle, shape, sigma, f, s_c, np.array(prob.expand(w)).ravel(), w,
+                    p, sol, stats, lbg, ubg, assignment)
+    state.iterations = int(stats.get("iter_count", 0))
+    return state
+
+
+def _sides(prob: Problem) -> tuple[str, ...]:
+    return ("L",) if prob.symmetric else ("L", "R")
+
+
+def _solve_contact(prob: Problem, particle: Particle, shape: FreeShape, sigma: float,
+                   f: float, s_c: float, x_full: np.ndarray, lam_g: np.ndarray | None,
+                   assignment: dict | None, iterations: int,
+                   start: State | None = None) -> State:
+    """Solve with non-penetration rows, re-assigning nearest nodes until the assignment
+    settles (at most 8 rounds)."""
+    if assignment is None:
+        assignment = _assign(prob, start)
+    for _round in range(8):
+        state = _solve(prob, particle, shape, sigma, f, s_c, x_full, lam_g, assignment)
+        iterations += state.iterations
+        new = _assign(prob, state)
+        if all(np.array_equal(new[side], assignment[side]) for side in new):
+            break
+        assignment, x_full, lam_g = new, state.x_full, state.lam_g
+    state.iterations = iterations
+    return state
+
+
+def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,
+            s_c: float, x_full: np.ndarray, w: np.ndarray, p: np.ndarray, sol, stats,
+            lbg: np.ndarray, ubg: np.ndarray, assignment: dict) -> State:
+    num = prob.numerics
+    g = np.array(prob.constraints(w, p)).ravel()
+    viol = np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
+    residual = float(viol.max()) if viol.size else 0.0
+    play = _param_layout(num.nodes, prob.contact)
+    lam_f = float(np.array(sol["lam_p"]).ravel()[play["f"]][0])
+    e0 = particle.stiffness_ratio * shape.bending if prob.kind == "elastic" else 0.0
+    geo = geometry.assemble(prob, particle, shape, sigma, f, s_c, x_full)
+    geo.parts["nodes"] = [np.array(a) for a in prob.node_xy(w, p)]
+    psi_l, psi_r = geo.psi_left, geo.psi_right
+    crossing = geometry.membrane_crosses(geo, edge_gap=EDGE_GAP)
+    ok = bool(stats["success"]) and residual < 1e-8 and not crossing
+    return State(
+        particle=particle, f=f, sigma=sigma, symmetric=prob.symmetric,
+        dE_el=float(sol["f"]) - e0, gamma_eq=-lam_f / math.pi, psi_left=psi_l, psi_right=psi_r,
+        asymmetry=abs(psi_l + psi_r) / math.pi,
+        tilt_deg=geometry.tilt_deg(geo.particle_xy), residual=residual, crossing=crossing,
+        iterations=0, converged=ok, status=str(stats["return_status"]), solve_s=0.0,
+        particle_xy=geo.particle_xy, membrane_xy=geo.membrane_xy, x_full=x_full,
+        lam_g=np.array(sol["lam_g"]).ravel(), numerics=num, contact_center=s_c,
+        assignment=dict(assignment), membrane_parts=geo.parts,
+    )
+
+
+def _assign(prob: Problem, state: State) -> dict:
+    """Nearest free-particle node of every outer-membrane node that is near the particle
+    (within ``CONTACT_REACH``, or inside it) and not within ``EDGE_GAP`` of a contact edge;
+    -1 for the others."""
+    mem_l, mem_r, part = state.membrane_parts["nodes"]
+    tau = prob.region.tau
+    lay = prob.layout
+    out = {}
+    for side, nodes, dist in (("L", mem_l, state.x_full[lay["len_L"]][0] * (1.0 - tau)),
+                              ("R", mem_r, state.x_full[lay["len_R"]][0] * tau)):
+        if side not in _sides(prob):
+            continue
+        d2 = ((nodes[:, None, :] - part[None, :, :]) ** 2).sum(axis=2)
+        nearest = np.argmin(d2, axis=1)
+        near = np.sqrt(d2[np.arange(len(nodes)), nearest]) < CONTACT_REACH
+        inside = geometry.depth_inside(nodes, state.particle_xy) > 0
+        keep = (near | inside) & (dist >= EDGE_GAP)
+        out[side] = np.where(keep, nearest, -1)
+    return out
