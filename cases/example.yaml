@@ -1,0 +1,40 @@
+# Example case: every key of the schema (nlp/case.py), with its meaning and allowed values.
+# List-valued entries take a scalar, a list, or a range {start, stop, num} (linspace)
+# or {start, stop, num, spacing: log} (geomspace). Reduced units: model.md §1.
+name: example                     # required; [A-Za-z0-9_.-]+ ; output goes to results/<name>/
+description: Elastic and rigid particles of v = 0.8 at sigma-bar = 1 (cf. Fig. 2).
+
+particle:
+  reduced_area: [0.8]             # v in (0, 1]; null = no area constraint (free shape = circle)
+  stiffness_ratio: [1, rigid]     # k = kappa1/kappa2 > 0, or rigid (= inf / .inf)
+  shape: free                     # free (default) | ellipse (rigid only; then aspect_ratio: q >= 1
+                                  # replaces reduced_area)
+
+membrane:
+  tension: [1.0]                  # sigma-bar = 2 sigma a^2 / kappa2 > 0 (or units.tension_mN_per_m)
+
+adhesion: {start: 0, stop: 10, num: 11}   # gamma-bar >= 0 for energy curves (optional, default [])
+
+wrapping:
+  f_step: 0.01                    # initial continuation step in f, (0, 0.2]
+  f_start: 0.01                   # first f, (0, 0.5) (optional, default f_step)
+  shapes_at: [0.2, 0.5, 0.8]      # f values in (0, 1) whose shapes are written (optional)
+  branches: auto                  # auto (track symmetric and asymmetric) | symmetric (optional)
+
+numerics:
+  modes: 80                       # Fourier modes per region, integer >= 2 (the paper: 80)
+  outer: tail                     # outer membrane representation: tail | paper
+
+phases:                           # optional: gamma-bar grid of the (sigma, gamma) phase map
+  gamma: {start: 0, stop: 20, num: 81}
+
+# units:                          # optional: physical inputs instead of membrane.tension /
+#   radius_nm: 40                 # adhesion (model.md §10); a = L/(2 pi) in nm
+#   kappa_kBT: 20                 # membrane bending rigidity kappa2 in k_BT
+#   temperature_K: 298.15         # default 298.15 (the paper's sigma-bar 1.165; 310 K gives 1.121)
+#   tension_mN_per_m: [0.03]      # sigma in mN/m (then leave out membrane.tension)
+#   ligand_density_per_um2: 5000  # xi_L in um^-2, with bond_energy_kBT: gamma = xi_L e_RL;
+#   bond_energy_kBT: 15           # or adhesion_kBT_per_nm2: [0.075] (then leave out adhesion)
+
+execution:
+  workers: 2                      # parallel worker processes, integer >= 1 (optional, default 1)

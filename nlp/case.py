@@ -1,0 +1,481 @@
+"""The YAML case file: its schema, its validation, and the sweep of (v, k, sigma-bar) it expands to.
+
+Everything is checked before any solve. A bad case raises :class:`CaseError` with a one-line
+message ``<file>: <key.path>: <problem> (got <value>; allowed: <what>)``, e.g.::
+
+    x.yaml: particle.reduced_area: out of range (got 1.5; allowed: a number in (0, 1], or null ...)
+    x.yaml: membrane.colour: unknown key (got 'red'; allowed: tension)
+
+List-valued entries accept a scalar, a list, or a range ``{start, stop, num}`` (linspace) or
+``{start, stop, num, spacing: log}`` (geomspace). See ``cases/example.yaml`` for every key.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import re
+from collections.abc import Callable, Collection, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+import yaml
+
+from .units import PhysicalUnits, UnitsError
+from .validation import (
+    check_reduced_area,
+    check_stiffness_ratio,
+    check_tension,
+    check_wrapping_degree,
+)
+
+DOCUMENT = "<document>"  # key path of errors about the file as a whole
+_MISSING: Any = object()
+_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+_TOP = ("name", "description", "particle", "membrane", "adhesion", "wrapping", "numerics",
+        "phases", "units", "execution")
+_PARTICLE = ("reduced_area", "stiffness_ratio", "shape", "aspect_ratio")
+_WRAPPING = ("f_step", "f_start", "shapes_at", "branches")
+_NUMERICS = ("modes", "outer")
+_UNITS = ("radius_nm", "kappa_kBT", "temperature_K", "tension_mN_per_m", "adhesion_kBT_per_nm2",
+          "ligand_density_per_um2", "bond_energy_kBT")
+_UNITS_LISTS = ("tension_mN_per_m", "adhesion_kBT_per_nm2", "ligand_density_per_um2",
+                "bond_energy_kBT")
+_UNITS_ADHESION = ("adhesion_kBT_per_nm2", "ligand_density_per_um2", "bond_energy_kBT")
+_RANGE = ("start", "stop", "num", "spacing")
+
+
+class CaseError(ValueError):
+    """An invalid case file; the message is one line: ``<file>: <key.path>: <problem> (...)``."""
+
+
+# ---------------------------------------------------------------------------------------------
+# The parsed case
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One elastic profile to compute: reduced area v (None: no area constraint), stiffness
+    ratio k (math.inf: rigid), reduced tension sigma-bar, and the ellipse aspect ratio (None for
+    free shapes)."""
+
+    v: float | None
+    k: float
+    sigma: float
+    aspect_ratio: float | None = None
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case. Reduced units throughout (model.md §1).
+
+    ``reduced_areas``: v values (None = no area constraint); for ``shape == "ellipse"`` the
+    reduced areas of the ellipses, aligned with ``aspect_ratios``. ``stiffness_ratios``: k values,
+    ``math.inf`` = rigid. ``tensions``: sigma-bar values. ``adhesion``: gamma-bar values for
+    energy curves. ``phase_gammas``: gamma-bar grid of phase maps. ``units``: the physical
+    inputs when the case had a ``units:`` block, else None. ``path``: the case file, if any.
+    """
+
+    name: str
+    reduced_areas: tuple[float | None, ...]
+    stiffness_ratios: tuple[float, ...]
+    tensions: tuple[float, ...]
+    f_step: float
+    f_start: float
+    modes: int
+    outer: str
+    description: str = ""
+    shape: str = "free"
+    aspect_ratios: tuple[float, ...] = ()
+    adhesion: tuple[float, ...] = ()
+    shapes_at: tuple[float, ...] = ()
+    branches: str = "auto"
+    phase_gammas: tuple[float, ...] = ()
+    workers: int = 1
+    units: PhysicalUnits | None = None
+    path: Path | None = field(default=None, compare=False)
+
+    @property
+    def output_dir(self) -> Path:
+        """Default output directory, ``results/<name>`` (relative to the working directory)."""
+        return Path("results") / self.name
+
+    def sweep(self) -> list[SweepPoint]:
+        """Every (v, k, sigma-bar[, aspect ratio]) point: v (or aspect ratio) outer, then k,
+        then sigma-bar, each in the order of the case file."""
+        if self.shape == "ellipse":
+            outer = list(zip(self.reduced_areas, self.aspect_ratios, strict=True))
+        else:
+            outer = [(v, None) for v in self.reduced_areas]
+        return [SweepPoint(v, k, s, q) for v, q in outer
+                for k in self.stiffness_ratios for s in self.tensions]
+
+    def cache_inputs(self, point: SweepPoint) -> dict[str, Any]:
+        """The inputs that determine ``point``'s profile, for ``ProfileCache.key(**inputs)``."""
+        return {"v": point.v, "k": point.k, "sigma": point.sigma,
+                "aspect_ratio": point.aspect_ratio, "shape": self.shape, "f_step": self.f_step,
+                "f_start": self.f_start, "modes": self.modes, "outer": self.outer,
+                "branches": self.branches, "shapes_at": list(self.shapes_at)}
+
+    def physical_columns(self, sigma: float, gamma: float | None = None) -> dict[str, float]:
+        """Physical-unit columns for a table row at reduced tension ``sigma`` (and adhesion
+        ``gamma``): ``sigma_mN_per_m`` (mN/m), ``temperature_K`` (K) and, if ``gamma`` is
+        given, ``gamma_kBT_per_nm2`` (k_BT/nm^2). Empty if the case has no ``units:`` block."""
+        if self.units is None:
+            return {}
+        cols = {"sigma_mN_per_m": self.units.tension_of(sigma),
+                "temperature_K": self.units.temperature_K}
+        if gamma is not None:
+            cols["gamma_kBT_per_nm2"] = self.units.adhesion_of(gamma)
+        return cols
+
+
+def ellipse_reduced_area(aspect_ratio: float) -> float:
+    """Reduced area v = 4 pi A / L^2 of an ellipse with axis ratio q >= 1 (v = 1 at q = 1)."""
+    q = float(aspect_ratio)
+    n = 4096 + 64 * math.ceil(q)  # periodic trapezoid rule: converges geometrically
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    perimeter = 2.0 * np.pi * float(np.mean(np.hypot(q * np.sin(t), np.cos(t))))
+    return 4.0 * np.pi**2 * q / perimeter**2
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads 1e-3 as a float (YAML 1.2) and refuses duplicate keys."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.yaml_implicit_resolvers = {
+    k: list(v) for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate the YAML case file at ``path``; raises :class:`CaseError`."""
+    path = Path(path)
+    src = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        _fail(src, DOCUMENT, "file not found", src, "an existing YAML case file")
+    except (OSError, UnicodeDecodeError) as err:
+        _fail(src, DOCUMENT, f"cannot read ({type(err).__name__})", src, "a UTF-8 YAML file")
+    return parse_case(_parse_yaml(src, text), source=src, path=path)
+
+
+def _parse_yaml(src: str, text: str) -> Any:
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        line = text.splitlines()[mark.line] if mark and mark.line < len(text.splitlines()) else ""
+        _fail(src, DOCUMENT, f"malformed YAML{where}: {err.problem or err.context}",
+              line.strip(), "a YAML mapping")
+    except yaml.YAMLError as err:
+        _fail(src, DOCUMENT, f"malformed YAML: {err}", text[:40], "a YAML mapping")
+
+
+def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | None = None) -> Case:
+    """Validate a case given as a mapping (e.g. parsed YAML); ``source`` names it in errors."""
+    src = source
+    top = _mapping(src, "", data, _TOP, required=("name", "particle"))
+    shape, vs, ks, qs = _particle(src, top["particle"])
+    units = _units(src, top.get("units"))
+    f_step, f_start, shapes_at, branches = _wrapping(src, top.get("wrapping"))
+    modes, outer = _numerics(src, top.get("numerics"))
+    return Case(
+        name=_name(src, top["name"]),
+        description=_text(src, "description", top.get("description", "")),
+        shape=shape, reduced_areas=vs, stiffness_ratios=ks, aspect_ratios=qs,
+        tensions=_tensions(src, top.get("membrane"), units),
+        adhesion=_adhesion(src, top.get("adhesion", _MISSING), units),
+        f_step=f_step, f_start=f_start, shapes_at=shapes_at, branches=branches,
+        modes=modes, outer=outer,
+        phase_gammas=_phases(src, top.get("phases")),
+        workers=_execution(src, top.get("execution")),
+        units=units, path=path,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Errors and generic readers
+
+
+def _fail(src: str, path: str, problem: str, value: Any, allowed: str) -> NoReturn:
+    where = path or DOCUMENT
+    raise CaseError(f"{src}: {where}: {problem} (got {_show(value)}; allowed: {allowed})")
+
+
+def _show(value: Any) -> str:
+    if value is _MISSING:
+        return "nothing"
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _join(path: str, key: object) -> str:
+    return f"{path}.{key}" if path else str(key)
+
+
+def _mapping(src: str, path: str, value: Any, allowed: Collection[str],
+             required: Collection[str] = ()) -> dict[str, Any]:
+    """``value`` as a dict with only ``allowed`` keys and every ``required`` key."""
+    if not isinstance(value, Mapping):
+        _fail(src, path, "expected a mapping", value, "keys " + ", ".join(allowed))
+    for key, item in value.items():
+        if key not in allowed:
+            _fail(src, _join(path, key), "unknown key", item, ", ".join(allowed))
+    for key in required:
+        _require(src, path, value, key)
+    return dict(value)
+
+
+def _require(src: str, path: str, mapping: Mapping[str, Any], key: str) -> Any:
+    """``mapping[key]``, or a 'missing required key' error."""
+    if key not in mapping:
+        hint = _HINTS.get(key) or (_SPECS[key].allowed if key in _SPECS else "a value")
+        _fail(src, _join(path, key), "missing required key", _MISSING, hint)
+    return mapping[key]
+
+
+@dataclass(frozen=True)
+class _Num:
+    """A number check: description, predicate, accepted words, whether null is allowed."""
+
+    allowed: str
+    ok: Callable[[float], bool]
+    words: Mapping[str, float] = field(default_factory=dict)
+    nullable: bool = False
+
+
+def _via(check: Callable[[float], float]) -> Callable[[float], bool]:
+    def ok(x: float) -> bool:
+        try:
+            check(x)
+        except ValueError:
+            return False
+        return True
+
+    return ok
+
+
+_HINTS = {
+    "name": "letters, digits, _ . -",
+    "particle": "a mapping with reduced_area, stiffness_ratio (see cases/example.yaml)",
+    "wrapping": "a mapping with f_step, f_start, shapes_at, branches (all optional)",
+    "numerics": "a mapping with modes, outer (both optional)",
+    "modes": "an integer >= 2",
+    "outer": "tail | paper",
+    "radius_nm": "a finite number > 0 (nm)",
+    "kappa_kBT": "a finite number > 0 (k_BT)",
+    "start": "a finite number",
+    "stop": "a finite number",
+    "num": "an integer >= 1",
+}
+_RIGID = {"rigid": math.inf, "inf": math.inf, "+inf": math.inf, ".inf": math.inf,
+          "infinity": math.inf}
+_SPECS: dict[str, _Num] = {
+    "reduced_area": _Num("a number in (0, 1], or null for no area constraint",
+                         _via(check_reduced_area), nullable=True),
+    "stiffness_ratio": _Num("a number > 0, or rigid / inf", _via(check_stiffness_ratio), _RIGID),
+    "aspect_ratio": _Num("a finite number >= 1", lambda x: 1.0 <= x < math.inf),
+    "tension": _Num("a finite number > 0 (sigma-bar)", _via(check_tension)),
+    "gamma": _Num("a finite number >= 0 (gamma-bar)", lambda x: 0.0 <= x < math.inf),
+    "f_step": _Num("a number in (0, 0.2]", lambda x: 0.0 < x <= 0.2),
+    "f_start": _Num("a number in (0, 0.5)", lambda x: 0.0 < x < 0.5),
+    "shapes_at": _Num("numbers in (0, 1)", _via(check_wrapping_degree)),
+    "positive": _Num("a finite number > 0", lambda x: 0.0 < x < math.inf),
+    "nonnegative": _Num("a finite number >= 0", lambda x: 0.0 <= x < math.inf),
+    "real": _Num("a finite number", math.isfinite),
+}
+
+
+def _number(src: str, path: str, raw: Any, spec: _Num) -> float | None:
+    """One value checked against ``spec``."""
+    if raw is None and spec.nullable:
+        return None
+    if isinstance(raw, str) and raw.strip().lower() in spec.words:
+        return spec.words[raw.strip().lower()]
+    if isinstance(raw, bool) or not isinstance(raw, numbers.Real) or math.isnan(raw):
+        _fail(src, path, "not a number", raw, spec.allowed)
+    if not spec.ok(float(raw)):
+        _fail(src, path, "out of range", raw, spec.allowed)
+    return float(raw)
+
+
+def _values(src: str, path: str, raw: Any, spec: _Num, allow_empty: bool = False) -> tuple:
+    """A scalar, list or range of values, each checked against ``spec``, as a tuple."""
+    if isinstance(raw, Mapping):
+        return tuple(_number(src, path, x, spec) for x in _range(src, path, raw))
+    if isinstance(raw, list):
+        if not raw and not allow_empty:
+            _fail(src, path, "empty list", raw, "one or more values: " + spec.allowed)
+        return tuple(_number(src, f"{path}[{i}]", x, spec) for i, x in enumerate(raw))
+    return (_number(src, path, raw, spec),)
+
+
+def _range(src: str, path: str, raw: Any) -> list[float]:
+    """``{start, stop, num[, spacing: linear|log]}`` as a list of floats."""
+    spec = _mapping(src, path, raw, _RANGE, required=("start", "stop", "num"))
+    start = _number(src, _join(path, "start"), spec["start"], _SPECS["real"])
+    stop = _number(src, _join(path, "stop"), spec["stop"], _SPECS["real"])
+    num = _integer(src, _join(path, "num"), spec["num"], 1)
+    spacing = _choice(src, _join(path, "spacing"), spec.get("spacing", "linear"),
+                      ("linear", "log"))
+    if spacing == "linear":
+        return [float(x) for x in np.linspace(start, stop, num)]
+    for key, x in (("start", start), ("stop", stop)):
+        if not x > 0.0:
+            _fail(src, _join(path, key), "must be > 0 for spacing: log", x, "a number > 0")
+    return [float(x) for x in np.geomspace(start, stop, num)]
+
+
+def _integer(src: str, path: str, raw: Any, minimum: int) -> int:
+    allowed = f"an integer >= {minimum}"
+    if isinstance(raw, bool) or not isinstance(raw, numbers.Integral):
+        _fail(src, path, "not an integer", raw, allowed)
+    if raw < minimum:
+        _fail(src, path, "out of range", raw, allowed)
+    return int(raw)
+
+
+def _choice(src: str, path: str, raw: Any, options: Collection[str]) -> str:
+    if not isinstance(raw, str) or raw not in options:
+        _fail(src, path, "not one of the options", raw, " | ".join(options))
+    return raw
+
+
+def _text(src: str, path: str, raw: Any) -> str:
+    if not isinstance(raw, str):
+        _fail(src, path, "not a string", raw, "text")
+    return raw
+
+
+def _name(src: str, raw: Any) -> str:
+    allowed = "letters, digits, _ . - (not only dots)"
+    if not isinstance(raw, str) or not _NAME.fullmatch(raw) or set(raw) == {"."}:
+        _fail(src, "name", "not a valid case name", raw, allowed)
+    return raw
+
+
+# ---------------------------------------------------------------------------------------------
+# Blocks
+
+
+def _particle(src: str, raw: Any) -> tuple[str, tuple, tuple, tuple]:
+    """(shape, reduced areas, stiffness ratios, aspect ratios) of the ``particle`` block."""
+    p = _mapping(src, "particle", raw, _PARTICLE, required=("stiffness_ratio",))
+    shape = _choice(src, "particle.shape", p.get("shape", "free"), ("free", "ellipse"))
+    ks = _values(src, "particle.stiffness_ratio", p["stiffness_ratio"], _SPECS["stiffness_ratio"])
+    if shape == "free":
+        if "aspect_ratio" in p:
+            _fail(src, "particle.aspect_ratio", "only with shape: ellipse", p["aspect_ratio"],
+                  "reduced_area for shape: free")
+        raw_v = _require(src, "particle", p, "reduced_area")
+        vs = _values(src, "particle.reduced_area", raw_v, _SPECS["reduced_area"])
+        return shape, vs, ks, ()
+    if "reduced_area" in p:
+        _fail(src, "particle.reduced_area", "replaced by aspect_ratio for shape: ellipse",
+              p["reduced_area"], "aspect_ratio")
+    raw_q = _require(src, "particle", p, "aspect_ratio")
+    if any(math.isfinite(k) for k in ks):
+        _fail(src, "particle.stiffness_ratio", "shape: ellipse is rigid only",
+              p["stiffness_ratio"], "rigid")
+    qs = _values(src, "particle.aspect_ratio", raw_q, _SPECS["aspect_ratio"])
+    return shape, tuple(ellipse_reduced_area(q) for q in qs), ks, qs
+
+
+def _units(src: str, raw: Any) -> PhysicalUnits | None:
+    if raw is None:
+        return None
+    u = _mapping(src, "units", raw, _UNITS, required=("radius_nm", "kappa_kBT"))
+    kwargs: dict[str, Any] = {}
+    for key, value in u.items():
+        path = f"units.{key}"
+        if key in _UNITS_LISTS:
+            spec = _SPECS["nonnegative" if key == "adhesion_kBT_per_nm2" else "positive"]
+            kwargs[key] = _values(src, path, value, spec)
+        else:
+            kwargs[key] = _number(src, path, value, _SPECS["positive"])
+    try:
+        return PhysicalUnits(**kwargs)
+    except UnitsError as err:
+        value = _MISSING if err.problem.startswith("missing") else err.value
+        _fail(src, f"units.{err.field}", err.problem, value, err.allowed)
+
+
+def _tensions(src: str, raw: Any, units: PhysicalUnits | None) -> tuple[float, ...]:
+    """sigma-bar values: from ``membrane.tension`` or else ``units.tension_mN_per_m``."""
+    membrane = {} if raw is None else _mapping(src, "membrane", raw, ("tension",))
+    physical = units is not None and units.tension_mN_per_m is not None
+    if "tension" in membrane and physical:
+        _fail(src, "units.tension_mN_per_m", "given together with membrane.tension",
+              units.tension_mN_per_m, "exactly one of membrane.tension, units.tension_mN_per_m")
+    if physical:
+        return units.sigma_bars()
+    if "tension" not in membrane:
+        _fail(src, "membrane.tension", "missing required key", _MISSING,
+              "membrane.tension (sigma-bar > 0) or units.tension_mN_per_m (mN/m)")
+    return _values(src, "membrane.tension", membrane["tension"], _SPECS["tension"])
+
+
+def _adhesion(src: str, raw: Any, units: PhysicalUnits | None) -> tuple[float, ...]:
+    """gamma-bar values: from ``adhesion`` or else the ``units`` adhesion inputs; default ()."""
+    physical = units.gamma_bars() if units is not None else ()
+    if raw is _MISSING:
+        return physical
+    if physical:
+        _fail(src, "adhesion", "given together with units adhesion inputs", raw,
+              "adhesion or units." + " / units.".join(_UNITS_ADHESION))
+    return _values(src, "adhesion", raw, _SPECS["gamma"], allow_empty=True)
+
+
+def _wrapping(src: str, raw: Any) -> tuple[float, float, tuple[float, ...], str]:
+    w = _mapping(src, "wrapping", {} if raw is None else raw, _WRAPPING)
+    f_step = _number(src, "wrapping.f_step", w.get("f_step", 0.01), _SPECS["f_step"])
+    f_start = _number(src, "wrapping.f_start", w.get("f_start", f_step), _SPECS["f_start"])
+    shapes_at = _values(src, "wrapping.shapes_at", w.get("shapes_at", []), _SPECS["shapes_at"],
+                        allow_empty=True)
+    branches = _choice(src, "wrapping.branches", w.get("branches", "auto"),
+                       ("auto", "symmetric"))
+    return f_step, f_start, shapes_at, branches
+
+
+def _numerics(src: str, raw: Any) -> tuple[int, str]:
+    n = _mapping(src, "numerics", {} if raw is None else raw, _NUMERICS)
+    modes = _integer(src, "numerics.modes", n.get("modes", 80), 2)
+    return modes, _choice(src, "numerics.outer", n.get("outer", "tail"), ("tail", "paper"))
+
+
+def _phases(src: str, raw: Any) -> tuple[float, ...]:
+    if raw is None:
+        return ()
+    ph = _mapping(src, "phases", raw, ("gamma",), required=("gamma",))
+    return _values(src, "phases.gamma", ph["gamma"], _SPECS["gamma"])
+
+
+def _execution(src: str, raw: Any) -> int:
+    if raw is None:
+        return 1
+    ex = _mapping(src, "execution", raw, ("workers",))
+    return _integer(src, "execution.workers", ex.get("workers", 1), 1)

@@ -1,0 +1,355 @@
+"""Continuation in the wrapping degree f: energy profiles with their branches.
+
+Every branch is followed on the common output grid f_k = f_start + k f_step (so branches can be
+compared row by row); between grid points the step adapts: a secant predictor from the last two
+states, and halving of the step (down to ``MIN_STEP``) when a solve fails or the state jumps.
+A branch ends at full wrapping, located by bisection on "the left and right outer membranes
+touch" to ``F_TOL`` (model.md §6), or where it ceases to exist (it merges into another branch, or
+the solver fails at the smallest step).
+
+Branches (model.md §8): the two mirror-symmetric states of a rod, with its flat side
+(contact centred at s = pi/2 of the free contour) or its tip (s = 0) on the membrane, and the
+asymmetric state, seeded at every grid point from the flat-side state plus a small
+antisymmetric perturbation (its mirror image has the same energy, so one sign suffices), then
+continued forward and backward in f. Round particles (v = 1, no area constraint) have one
+symmetric branch; the asymmetric search is still made for a deformable particle without area
+constraint (the paper finds none).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from . import geometry
+from .particle import Particle
+from .state import Numerics, State, solve_state
+from .validation import check_tension
+
+#: Full wrapping is located to this accuracy in f.
+F_TOL = 2e-5
+#: Smallest internal continuation step.
+MIN_STEP = 1.0 / 1024
+#: A state is asymmetric when |psi_L + psi_R| / pi exceeds this.
+ASYM_TOL = 1e-3
+#: Size of the antisymmetric seed perturbation (rad).
+SEED = 0.05
+
+COLUMNS = ["v", "k", "sigma", "f", "branch", "lowest", "dE_el", "gamma_eq", "asymmetry",
+           "tilt_deg", "psi_left", "psi_right", "full_wrap", "converged", "residual",
+           "iterations", "solve_s"]
+SHAPE_COLUMNS = ["v", "k", "sigma", "f", "branch", "part", "x", "z"]
+
+
+def branch_labels(particle: Particle) -> dict[str, str]:
+    """Output names of the internal branches ``flat``, ``tip``, ``asym``."""
+    if particle.rigid:
+        return {"flat": "parallel", "tip": "perpendicular", "asym": "tilted"}
+    return {"flat": "symmetric", "tip": "symmetric-tip", "asym": "asymmetric"}
+
+
+@dataclass
+class Branch:
+    """One continued branch: its states on the grid (by grid index) and how it ended."""
+
+    name: str
+    states: dict[int, State] = field(default_factory=dict)
+    full: State | None = None          # the state at full wrapping (f within F_TOL below it)
+    stop: str = ""
+
+
+@dataclass
+class Profile:
+    """An energy profile: ``table`` (one row per f and branch, columns ``COLUMNS``),
+    ``shapes`` (long format, ``SHAPE_COLUMNS``), ``f_full`` per branch, ``stops`` (why each
+    branch ended), ``symmetry_window`` (first and last f where the lowest branch is asymmetric,
+    or None)."""
+
+    table: pd.DataFrame
+    shapes: pd.DataFrame
+    f_full: dict[str, float]
+    stops: dict[str, str]
+    symmetry_window: tuple[float, float] | None
+
+
+def _touching(state: State) -> bool:
+    return geometry.membranes_touch(geometry.Geometry(
+        state.particle_xy, state.membrane_xy, state.psi_left, state.psi_right,
+        state.membrane_parts))
+
+
+def _jumped(a: State, b: State, df: float) -> bool:
+    """A large change of the state for a step df: energy slope or shape moves too much."""
+    return (abs(b.gamma_eq - a.gamma_eq) > 5.0 + 200.0 * df
+            or abs(b.asymmetry - a.asymmetry) > 0.2)
+
+
+def _predict(prev: State, prev2: State | None, f_new: float) -> State:
+    """Secant predictor: extrapolate the variables of the last two states to f_new."""
+    if prev2 is None or prev2.symmetric != prev.symmetric or prev2.f == prev.f:
+        return prev
+    t = (f_new - prev.f) / (prev.f - prev2.f)
+    guess = _copy_with(prev, prev.x_full + t * (prev.x_full - prev2.x_full))
+    return guess
+
+
+def _copy_with(state: State, x_full: np.ndarray) -> State:
+    from dataclasses import replace
+
+    return replace(state, x_full=x_full)
+
+
+class _Solver:
+    """Solves states of one (particle, sigma, numerics) and counts the work."""
+
+    def __init__(self, particle: Particle, sigma: float, numerics: Numerics) -> None:
+        self.particle, self.sigma, self.numerics = particle, sigma, numerics
+        self.solves = 0
+
+    def __call__(self, f: float, guess: State | None = None, *, symmetric: bool,
+                 center: float = math.pi / 2.0) -> State:
+        self.solves += 1
+        return solve_state(self.particle, self.sigma, f, guess=guess, symmetric=symmetric,
+                           contact_center=center, numerics=self.numerics)
+
+
+def _step(solve: _Solver, prev: State, prev2: State | None, f_to: float, symmetric: bool,
+          accept: Callable[[State], bool]) -> tuple[State | None, State | None, bool]:
+    """Advance from ``prev`` to ``f_to`` with adaptive sub-steps.
+
+    Returns (state at f_to or None, the last accepted state, ended): ``ended`` is True when a
+    converged state fails ``accept`` (the branch has merged into another one)."""
+    f0 = prev.f
+    h = f_to - f0
+    cur, before = prev, prev2
+    while abs(f_to - cur.f) > 1e-12:
+        target = cur.f + h if abs(h) < abs(f_to - cur.f) else f_to
+        st = solve(target, _predict(cur, before, target), symmetric=symmetric,
+                   center=cur.contact_center)
+        if st.converged and not accept(st):
+            return None, cur, True
+        if st.converged and not _jumped(cur, st, abs(target - cur.f)):
+            before, cur = cur, st
+            h = math.copysign(min(abs(h) * 2.0, abs(f_to - f0)), h)
+            continue
+        h /= 2.0
+        if abs(h) < MIN_STEP:
+            return None, cur, False
+    return cur, before, False
+
+
+def _bisect_full(solve: _Solver, lo: State, hi_f: float, symmetric: bool) -> State:
+    """The last state before full wrapping: bisect on membranes touching between lo.f and hi_f."""
+    while hi_f - lo.f > F_TOL:
+        mid = 0.5 * (lo.f + hi_f)
+        st = solve(mid, lo, symmetric=symmetric, center=lo.contact_center)
+        if st.converged and not _touching(st):
+            lo = st
+        else:
+            hi_f = mid
+    return lo
+
+
+def _follow(solve: _Solver, branch: Branch, grid: np.ndarray, k0: int, start: State,
+            direction: int, symmetric: bool,
+            accept: Callable[[State], bool] = lambda s: True) -> None:
+    """Continue ``branch`` from grid index k0 (state ``start``) forward (+1) or backward (-1),
+    until full wrapping, the end of the grid, a grid point already on the branch, or its end."""
+    prev, prev2 = start, None
+    k = k0 + direction
+    way = "forward" if direction > 0 else "backward"
+    while 0 <= k < len(grid) and k not in branch.states:
+        st, last, ended = _step(solve, prev, prev2, float(grid[k]), symmetric, accept)
+        if st is not None and direction > 0 and _touching(st):
+            branch.full = _bisect_full(solve, prev, float(grid[k]), symmetric)
+            branch.stop = "full wrapping"
+            return
+        if st is None:
+            if direction > 0 and last.f > prev.f and _touching(last):
+                branch.full = _bisect_full(solve, prev, last.f, symmetric)
+                branch.stop = "full wrapping"
+            elif ended:
+                branch.stop = f"merges into another branch near f = {last.f:.4f} ({way})"
+            else:
+                branch.stop = f"solver failed near f = {last.f:.4f} ({way} continuation)"
+            return
+        branch.states[k] = st
+        prev2, prev = prev, st
+        k += direction
+    if not 0 <= k < len(grid):
+        branch.stop = branch.stop or "end of f range"
+
+
+def _seed_asymmetric(solve: _Solver, sym: State) -> State | None:
+    """The asymmetric state near a symmetric one, if there is a distinct lower one."""
+    x = sym.x_full.copy()
+    lay = _full_layout(sym)
+    if "alpha_L" in lay:
+        x[lay["alpha_L"]] += SEED
+        x[lay["alpha_R"]] += SEED
+    else:
+        x[lay["s0"]] += SEED
+    st = solve(sym.f, _copy_with(sym, x), symmetric=False, center=sym.contact_center)
+    if st.converged and st.asymmetry > ASYM_TOL and st.dE_el < sym.dE_el - 1e-9:
+        return st
+    return None
+
+
+def _full_layout(state: State) -> dict:
+    from .state import _layout
+
+    kind = "rigid" if (state.particle.rigid or state.particle.circular) else "elastic"
+    return _layout(kind, state.numerics.modes)
+
+
+def energy_profile(particle: Particle, sigma: float, *, f_start: float = 0.01,
+                   f_step: float = 0.01, modes: int = 80, numerics: Numerics | None = None,
+                   branches: str = "auto", shapes_at: tuple[float, ...] = (),
+                   progress: Callable[[float], None] | None = None) -> Profile:
+    """Energy profile dE_el(f) of ``particle`` at tension ``sigma``, from f_start to full wrapping.
+
+    Args:
+        particle, sigma: as for :func:`nlp.solve_state`.
+        f_start, f_step: the output grid f_start, f_start + f_step, ... (f_step in (0, 0.2]).
+        modes / numerics: the discretisation.
+        branches: ``"auto"`` (all branches of model.md §8) or ``"symmetric"`` (flat side only).
+        shapes_at: f values whose shapes are written (nearest grid point), besides full wrapping.
+        progress: called with the largest f reached so far (for progress bars).
+
+    Returns:
+        A :class:`Profile`. Rows of failed states never appear; a branch that could not reach
+        full wrapping says where and why it stopped in ``stops`` (and a warning is issued).
+    """
+    sigma = check_tension(sigma)
+    if not 0.0 < f_step <= 0.2:
+        raise ValueError(f"f_step must be in (0, 0.2], got {f_step!r}")
+    if not 0.0 < f_start < 0.5:
+        raise ValueError(f"f_start must be in (0, 0.5), got {f_start!r}")
+    if branches not in ("auto", "symmetric"):
+        raise ValueError(f"branches must be 'auto' or 'symmetric', got {branches!r}")
+    numerics = numerics or Numerics(modes=modes)
+    solve = _Solver(particle, sigma, numerics)
+    grid = f_start + f_step * np.arange(int(math.floor((1.0 - 1e-3 - f_start) / f_step)) + 1)
+    round_circle = particle.circular or particle.reduced_area is None
+    centers = {"flat": math.pi / 2.0} if round_circle or branches == "symmetric" \
+        else {"flat": math.pi / 2.0, "tip": 0.0}
+    # a rigid circle has no asymmetric state; a deformable one without area constraint might
+    can_break = not (particle.circular or (particle.rigid and particle.reduced_area is None))
+    done: dict[str, Branch] = {}
+    for name, center in centers.items():
+        br = Branch(name)
+        first = solve(float(grid[0]), symmetric=True, center=center)
+        if first.converged:
+            br.states[0] = first
+            _follow(solve, br, grid, 0, first, +1, True)
+        else:
+            br.stop = f"no converged symmetric state at f = {grid[0]:.4f}"
+        done[name] = br
+        if progress:
+            progress(max([s.f for s in br.states.values()], default=0.0))
+    if can_break and branches == "auto":
+        done["asym"] = _asymmetric_branch(solve, done["flat"], grid)
+    return _assemble(particle, sigma, grid, done, shapes_at)
+
+
+def _asymmetric_branch(solve: _Solver, flat: Branch, grid: np.ndarray) -> Branch:
+    """Seed the asymmetric branch from the flat-side states; continue it both ways."""
+    br = Branch("asym")
+    for k in sorted(flat.states):
+        if k in br.states:
+            continue
+        st = _seed_asymmetric(solve, flat.states[k])
+        if st is None:
+            continue
+        br.states[k] = st
+        stays = lambda s: s.asymmetry > ASYM_TOL  # noqa: E731
+        _follow(solve, br, grid, k, st, -1, False, stays)
+        _follow(solve, br, grid, k, st, +1, False, stays)
+        if br.full is not None:
+            break
+    if not br.states:
+        br.stop = "no asymmetric state found"
+    return br
+
+
+def _assemble(particle: Particle, sigma: float, grid: np.ndarray, branches: dict[str, Branch],
+              shapes_at: tuple[float, ...]) -> Profile:
+    labels = branch_labels(particle)
+    v = particle.reduced_area if particle.reduced_area is not None else math.nan
+    rows, shape_rows = [], []
+    for name, br in branches.items():
+        for k in sorted(br.states):
+            rows.append(_row(br.states[k], labels[name], v, False))
+        if br.full is not None:
+            rows.append(_row(br.full, labels[name], v, True))
+    table = pd.DataFrame(rows, columns=COLUMNS)
+    if not table.empty:
+        table = table.sort_values(["f", "branch"], kind="stable").reset_index(drop=True)
+        table["lowest"] = _lowest_flags(table)
+    want = {int(np.argmin(np.abs(grid - f))) for f in shapes_at}
+    for name, br in branches.items():
+        picks = [br.states[k] for k in sorted(want) if k in br.states]
+        if br.full is not None:
+            picks.append(br.full)
+        for st in picks:
+            shape_rows += _shape_rows(st, labels[name], v)
+    shapes = pd.DataFrame(shape_rows, columns=SHAPE_COLUMNS)
+    f_full = {labels[n]: (br.full.f if br.full is not None else math.nan)
+              for n, br in branches.items()}
+    stops = {labels[n]: br.stop for n, br in branches.items()}
+    for label, why in stops.items():
+        if label in (labels["flat"],) and why != "full wrapping":
+            warnings.warn(f"v={v}, k={particle.stiffness_ratio}, sigma={sigma}: branch "
+                          f"{label} did not reach full wrapping ({why})", stacklevel=3)
+    return Profile(table, shapes, f_full, stops, _symmetry_window(table, labels["asym"]))
+
+
+def _row(st: State, label: str, v: float, full: bool) -> dict:
+    return {"v": v, "k": st.particle.stiffness_ratio, "sigma": st.sigma, "f": st.f,
+            "branch": label, "lowest": False, "dE_el": st.dE_el, "gamma_eq": st.gamma_eq,
+            "asymmetry": st.asymmetry, "tilt_deg": st.tilt_deg, "psi_left": st.psi_left,
+            "psi_right": st.psi_right, "full_wrap": full, "converged": st.converged,
+            "residual": st.residual, "iterations": st.iterations, "solve_s": st.solve_s}
+
+
+def _lowest_flags(table: pd.DataFrame) -> np.ndarray:
+    """True where a row has the lowest dE_el among the branches at its f; a full-wrapping row
+    (off the grid) inherits the flag of its branch's previous row."""
+    flags = np.zeros(len(table), dtype=bool)
+    grid_rows = table[~table["full_wrap"]]
+    best = grid_rows.groupby("f")["dE_el"].transform("min")
+    flags[grid_rows.index] = (grid_rows["dE_el"] <= best + 1e-12).to_numpy()
+    for i in table.index[table["full_wrap"]]:
+        br = table.at[i, "branch"]
+        before = grid_rows[(grid_rows["branch"] == br) & (grid_rows["f"] < table.at[i, "f"])]
+        flags[i] = bool(flags[before.index[-1]]) if len(before) else True
+        # a branch that wraps fully while no other branch is still present is lowest
+        later = grid_rows[grid_rows["f"] >= table.at[i, "f"]]
+        if flags[i] and len(later):
+            flags[i] = bool(later["dE_el"].min() >= table.at[i, "dE_el"] - 1e-12)
+    return flags
+
+
+def _symmetry_window(table: pd.DataFrame, asym_label: str) -> tuple[float, float] | None:
+    if table.empty:
+        return None
+    rows = table[table["lowest"] & (table["branch"] == asym_label)]
+    if rows.empty:
+        return None
+    return float(rows["f"].min()), float(rows["f"].max())
+
+
+def _shape_rows(st: State, label: str, v: float, window: float = 6.0) -> list[dict]:
+    out = []
+    cx = float(np.mean(st.particle_xy[:, 0]))
+    mem = st.membrane_xy[np.abs(st.membrane_xy[:, 0] - cx) < window]
+    for part, xy in (("particle", st.particle_xy[::2]), ("membrane", mem[::2])):
+        for x, z in xy:
+            out.append({"v": v, "k": st.particle.stiffness_ratio, "sigma": st.sigma, "f": st.f,
+                        "branch": label, "part": part, "x": float(x), "z": float(z)})
+    return out
