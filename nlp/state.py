@@ -115,6 +115,7 @@ class Problem:
     numerics: Numerics
     solver: ca.Function
     constraints: ca.Function  # (w, p) -> g, for the independent residual check
+    objective: ca.Function    # (w, p) -> E_el (before subtracting E_el^0)
     expand: ca.Function       # w (reduced) -> full variable vector
     reduce: np.ndarray        # full -> w, a selection matrix (least squares for symmetric maps)
     layout: dict[str, slice]
@@ -303,16 +304,18 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
         "calc_lam_p": True,
         "ipopt": {
             "print_level": 0, "sb": "yes", "tol": 1e-10, "constr_viol_tol": 1e-11,
-            "max_iter": 300, "mu_strategy": "adaptive", "bound_relax_factor": 0.0,
+            "max_iter": 150, "mu_strategy": "adaptive", "bound_relax_factor": 0.0,
         },
     }
     solver = ca.nlpsol(f"state_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", "ipopt",
                        nlp, opts)
     constraints = ca.Function("g", [w, p], [g])
+    objective = ca.Function("energy", [w, p], [energy])
     node_xy = ca.Function("nodes", [w, p], [ca.horzcat(xL, zL), ca.horzcat(xR, zR),
                                           ca.horzcat(part_x, part_z)])
     expand = ca.Function("expand", [w], [full])
-    return Problem(kind, area, symmetric, numerics, solver, constraints, expand, reduce, lay,
+    return Problem(kind, area, symmetric, numerics, solver, constraints, objective, expand,
+                   reduce, lay,
                    int(w.numel()), int(g.numel()), slice(n_eq, int(g.numel())), contact, n_p, reg,
                    node_xy)
 
@@ -546,18 +549,28 @@ def _solve_contact(prob: Problem, particle: Particle, shape: FreeShape, sigma: f
                    assignment: dict | None, iterations: int,
                    start: State | None = None) -> State:
     """Solve with non-penetration rows, re-assigning nearest nodes until the assignment
-    settles (at most 8 rounds)."""
+    settles (at most 4 rounds)."""
     if assignment is None:
         assignment = _assign(prob, start)
-    for _round in range(8):
+    for _round in range(4):
         state = _solve(prob, particle, shape, sigma, f, s_c, x_full, lam_g, assignment)
         iterations += state.iterations
         new = _assign(prob, state)
-        if all(np.array_equal(new[side], assignment[side]) for side in new):
+        if not state.crossing and _binding_unchanged(prob, state, assignment, new):
             break
         assignment, x_full, lam_g = new, state.x_full, state.lam_g
     state.iterations = iterations
     return state
+
+
+def _binding_unchanged(prob: Problem, state: State, old: dict, new: dict) -> bool:
+    """True if every binding non-penetration row keeps its particle node (rows that do not bind
+    may change their nearest node without changing the solution)."""
+    lam = state.lam_g[prob.g_contact]
+    binding = np.abs(lam) > 1e-12
+    old_all = np.concatenate([old[side] for side in _sides(prob)])
+    new_all = np.concatenate([new[side] for side in _sides(prob)])
+    return bool(np.array_equal(old_all[binding], new_all[binding]))
 
 
 def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,

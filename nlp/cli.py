@@ -1,0 +1,98 @@
+"""Command line: ``nlp run CASE.yaml [--out DIR] [--workers N] [--fresh]``.
+
+Thin: parse, validate, call :func:`nlp.pipeline.run_case`, report. Bad input ends with a one-line
+message and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from .case import CaseError, load_case
+from .execute import ProfileResult
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="nlp",
+        description="Membrane wrapping of elastic and rigid nanoparticles (Yi & Gao 2014): "
+                    "energy profiles, shapes and phase diagrams from a YAML case.")
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a case file and write CSV tables and PNG figures",
+                         description="Run a YAML case (see cases/example.yaml for every key).")
+    run.add_argument("case", type=Path, help="the YAML case file")
+    run.add_argument("--out", type=Path, default=None,
+                     help="output directory (default: results/<name>/)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="worker processes (default: the case's execution.workers, else all "
+                          "cores)")
+    run.add_argument("--fresh", action="store_true",
+                     help="recompute every profile, ignoring the cache")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
+    return p
+
+
+def _bar(done: int, total: int, width: int = 24) -> str:
+    n = int(round(width * done / max(total, 1)))
+    return "[" + "#" * n + "." * (width - n) + f"] {done}/{total}"
+
+
+def _reporter(quiet: bool):
+    t0 = time.perf_counter()
+
+    def report(done: int, total: int, res: ProfileResult) -> None:
+        if quiet:
+            return
+        pt = res.point
+        v = "none" if pt.v is None else f"{pt.v:g}"
+        k = "rigid" if math.isinf(pt.k) else f"{pt.k:g}"
+        lowest = res.table[res.table.get("lowest", False) == True]  # noqa: E712
+        full = lowest[lowest["full_wrap"] == True] if "full_wrap" in lowest else lowest[:0]  # noqa: E712
+        f_full = f"{full['f'].iloc[0]:.4f}" if len(full) else "not reached"
+        how = "cached" if res.cached else f"{res.seconds:.1f} s"
+        print(f"{_bar(done, total)}  v={v} k={k} sigma={pt.sigma:g}: f_full {f_full} ({how}; "
+              f"{time.perf_counter() - t0:.0f} s elapsed)", file=sys.stderr, flush=True)
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``nlp`` console script."""
+    args = _parser().parse_args(argv)
+    try:
+        case = load_case(args.case)
+    except CaseError as exc:
+        print(f"nlp: {exc}", file=sys.stderr)
+        return 2
+    if args.workers is not None and args.workers < 1:
+        print(f"nlp: --workers must be >= 1, got {args.workers}", file=sys.stderr)
+        return 2
+    workers = args.workers or (case.workers if case.workers > 1 else (os.cpu_count() or 1))
+    from .pipeline import run_case  # imported late: --help and bad cases stay instant
+
+    out = args.out or case.output_dir
+    if not args.quiet:
+        print(f"nlp: {case.name}: {len(case.sweep())} profiles, {workers} worker(s) -> {out}/",
+              file=sys.stderr)
+    try:
+        written = run_case(case, out, workers=workers, fresh=args.fresh,
+                           report=_reporter(args.quiet))
+    except KeyboardInterrupt:
+        print("nlp: interrupted; finished profiles are cached, no partial CSV was written",
+              file=sys.stderr)
+        return 130
+    except ValueError as exc:
+        print(f"nlp: {args.case}: {exc}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        print(f"nlp: wrote {len(written)} files to {out}/:", ", ".join(sorted(written)),
+              file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,159 @@
+"""A case end to end: sweep -> profile tables -> phases -> figures, written to one directory.
+
+Data flows one way. Only :func:`nlp.execute.run_sweep` solves; everything after it reads
+tables. Every file is written atomically (temporary file, then rename).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import phases, plots
+from .case import Case
+from .continuation import COLUMNS
+from .execute import ProfileResult, run_sweep
+from .store import write_csv_atomic
+
+#: Extra figures a case may ask for (``figures:``), besides the defaults.
+FIGURES = ("profiles", "shapes", "energy", "phase_diagram", "coexistence", "phase_map",
+           "rigid_wrapping", "orientation", "same_area")
+
+
+def _summary(results: list[ProfileResult]) -> pd.DataFrame:
+    """One row per (v, k, sigma, branch): its f range, full wrapping and why it ended."""
+    rows = []
+    for res in results:
+        t = res.table
+        for branch, g in t.groupby("branch", sort=False):
+            full = g[g["full_wrap"].fillna(False).astype(bool)] if "full_wrap" in g else g[:0]
+            rows.append({
+                "v": math.nan if res.point.v is None else res.point.v, "k": res.point.k,
+                "sigma": res.point.sigma, "branch": branch,
+                "f_min": g["f"].min(), "f_max": g["f"].max(),
+                "f_full": full["f"].iloc[0] if len(full) else math.nan,
+                "rows": int(g["f"].notna().sum()), "stop": g["stop"].iloc[0],
+                "seconds": res.seconds, "cached": res.cached,
+            })
+    return pd.DataFrame(rows)
+
+
+def _symmetry_windows(profiles: pd.DataFrame) -> pd.DataFrame:
+    """First and last f where the lowest branch is asymmetric (elastic) or tilted (rigid)."""
+    rows = []
+    for (v, k, s), g in profiles.groupby(["v", "k", "sigma"], dropna=False, sort=False):
+        low = g[g["lowest"] & g["branch"].isin(["asymmetric", "tilted"])]
+        rows.append({"v": v, "k": k, "sigma": s,
+                     "f_asym_start": low["f"].min() if len(low) else math.nan,
+                     "f_asym_end": low["f"].max() if len(low) else math.nan})
+    return pd.DataFrame(rows)
+
+
+def _with_units(case: Case, df: pd.DataFrame) -> pd.DataFrame:
+    """Physical-unit columns next to the reduced ones, when the case has a ``units:`` block."""
+    if case.units is None or df.empty:
+        return df
+    extra = [case.physical_columns(s, g) for s, g in
+             zip(df["sigma"], df["gamma"] if "gamma" in df else [None] * len(df), strict=True)]
+    return pd.concat([df.reset_index(drop=True), pd.DataFrame(extra)], axis=1)
+
+
+def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = None,
+             fresh: bool = False,
+             report: Callable[[int, int, ProfileResult], None] | None = None) -> dict[str, Path]:
+    """Run ``case`` and write its tables and figures to ``out_dir`` (default results/<name>/).
+
+    Returns the written files by name.
+    """
+    out = Path(out_dir) if out_dir is not None else case.output_dir
+    out.mkdir(parents=True, exist_ok=True)
+    results = run_sweep(case, out / ".cache", workers=workers or case.workers, fresh=fresh,
+                        report=report)
+    written: dict[str, Path] = {}
+
+    def csv(name: str, df: pd.DataFrame) -> None:
+        written[name] = write_csv_atomic(_with_units(case, df), out / f"{name}.csv")
+
+    tables = [r.table.dropna(subset=["f"]) for r in results]
+    profiles = pd.concat(tables, ignore_index=True)[COLUMNS] if tables else pd.DataFrame(
+        columns=COLUMNS)
+    profiles["lowest"] = profiles["lowest"].astype(bool)
+    profiles["full_wrap"] = profiles["full_wrap"].astype(bool)
+    profiles["converged"] = profiles["converged"].astype(bool)
+    shapes = pd.concat([r.shapes for r in results], ignore_index=True)
+    csv("profiles", profiles)
+    csv("shapes", shapes)
+    csv("summary", _summary(results))
+    csv("symmetry", _symmetry_windows(profiles))
+    bounds = phases.boundaries(profiles)
+    csv("boundaries", bounds)
+    if case.adhesion:
+        csv("energy", phases.total_energy(profiles, case.adhesion))
+    if case.phase_gammas:
+        csv("phases", phases.phase_map(profiles, case.phase_gammas))
+    _figures(case, out, profiles, shapes, bounds, written)
+    return written
+
+
+def _figures(case: Case, out: Path, profiles: pd.DataFrame, shapes: pd.DataFrame,
+             bounds: pd.DataFrame, written: dict[str, Path]) -> None:
+    def save(name: str, fig) -> None:
+        path = out / f"{name}.png"
+        plots.save(fig, path)
+        written[name + ".png"] = path
+
+    if profiles.empty:
+        return
+    save("profiles", plots.profiles_figure(profiles))
+    if not shapes.empty:
+        save("shapes", plots.shapes_figure(shapes))
+    if case.adhesion:
+        save("energy", plots.total_energy_figure(phases.total_energy(profiles, case.adhesion)))
+    if len(case.tensions) > 1:
+        save("phase_diagram", plots.phase_diagram_figure(bounds))
+        if (bounds["sigma"] <= 0.5).any():
+            save("coexistence", plots.coexistence_figure(bounds))
+        rigid = bounds[np.isinf(bounds["k"])]
+        if len(rigid):
+            save("rigid_wrapping", plots.rigid_wrapping_figure(rigid, _outlines(shapes)))
+            save("same_area", plots.same_area_figure(phases.same_area(rigid)))
+            if rigid["gamma_perpendicular"].notna().any():
+                save("orientation", plots.orientation_figure(rigid, _insets(shapes)))
+    if case.phase_gammas:
+        save("phase_map", plots.phase_map_figure(phases.phase_map(profiles, case.phase_gammas)))
+
+
+def _outlines(shapes: pd.DataFrame) -> dict[float, np.ndarray]:
+    """A rigid particle's outline per v (its contour in the first shape written), centred."""
+    out = {}
+    rigid = shapes[np.isinf(shapes["k"]) & (shapes["part"] == "particle")]
+    for v, g in rigid.groupby("v", dropna=False, sort=False):
+        first = g[(g["f"] == g["f"].iloc[0]) & (g["branch"] == g["branch"].iloc[0])]
+        xy = first[["x", "z"]].to_numpy()
+        out[float(v)] = xy - xy.mean(axis=0)
+    return out
+
+
+def _insets(shapes: pd.DataFrame) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """A parallel and a perpendicular configuration (v = 0.8 if present) for the orientation
+    figure, from the shapes table."""
+    out = []
+    rigid = shapes[np.isinf(shapes["k"])]
+    if rigid.empty:
+        return out
+    vs = rigid["v"].unique()
+    v = 0.8 if np.any(np.isclose(vs, 0.8)) else vs[0]
+    for branch in ("parallel", "perpendicular"):
+        g = rigid[np.isclose(rigid["v"], v) & (rigid["branch"] == branch)]
+        if g.empty:
+            continue
+        f = sorted(g["f"].unique())[len(g["f"].unique()) // 2]
+        g = g[g["f"] == f]
+        part = g[g["part"] == "particle"][["x", "z"]].to_numpy()
+        mem = g[g["part"] == "membrane"][["x", "z"]].to_numpy()
+        out.append((f"{branch}, f = {f:.2f}", part, mem))
+    return out

@@ -1,0 +1,100 @@
+"""The `nlp run` command: outputs, bad cases, interruption, the cache."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from nlp import cli
+from nlp.case import load_case
+from nlp.execute import run_sweep
+
+CIRCLE = {
+    "name": "circle",
+    "particle": {"reduced_area": [1.0], "stiffness_ratio": [1]},
+    "membrane": {"tension": [1.0, 2.0]},
+    "adhesion": [2.0, 6.0],
+    "wrapping": {"f_step": 0.05, "shapes_at": [0.5]},
+    "numerics": {"modes": 80},
+    "phases": {"gamma": {"start": 0, "stop": 10, "num": 11}},
+}
+
+
+def write_case(tmp_path, data, name="case.yaml"):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_circle_run_matches_closed_form(tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["run", str(write_case(tmp_path, CIRCLE)), "--out", str(out), "--quiet",
+                     "--workers", "1"]) == 0
+    prof = pd.read_csv(out / "profiles.csv")
+    f, s = prof["f"], prof["sigma"]
+    exact = (8 * np.sqrt(2 * s) * np.sin(np.pi * f / 4) ** 2 + np.pi * f
+             + s * (np.pi * f - np.sin(np.pi * f)))
+    assert np.max(np.abs(prof["dE_el"] - exact)) < 1e-4
+    assert prof["converged"].all() and (prof["residual"] < 1e-8).all()
+    full = prof[prof["full_wrap"]].set_index("sigma")["f"]
+    assert full[1.0] == pytest.approx(0.855025, abs=2e-4)
+    assert full[2.0] == pytest.approx(0.884622, abs=2e-4)
+    bounds = pd.read_csv(out / "boundaries.csv").set_index("sigma")
+    assert bounds.loc[1.0, "gamma_fw_only"] == pytest.approx(5.653465, abs=1e-3)
+    for name in ("shapes.csv", "phases.csv", "energy.csv", "profiles.png", "shapes.png",
+                 "phase_diagram.png"):
+        assert (out / name).exists(), name
+    assert not list(out.glob("*.tmp*")) and not list(out.glob(".*.csv"))
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"bogus": 1}, "bogus"),
+    ({"particle": {"reduced_area": 1.5, "stiffness_ratio": 1}}, "particle.reduced_area"),
+    ({"membrane": {"tension": -1}}, "membrane.tension"),
+    ({"particle": {"reduced_area": 0.8, "stiffness_ratio": "soft"}}, "particle.stiffness_ratio"),
+    ({"membrane": {"tension": []}}, "membrane.tension"),
+])
+def test_bad_case_is_one_line_without_traceback(tmp_path, change, key):
+    path = write_case(tmp_path, CIRCLE | change)
+    run = subprocess.run([sys.executable, "-m", "nlp", "run", str(path), "--out",
+                          str(tmp_path / "o")], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0] and str(path) in lines[0]
+    assert "Traceback" not in run.stderr
+
+
+def test_malformed_yaml_is_refused(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: x\nparticle: [unclosed\n")
+    run = subprocess.run([sys.executable, "-m", "nlp", "run", str(path)], capture_output=True,
+                         text=True, timeout=60)
+    assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1
+
+
+def test_help_runs():
+    run = subprocess.run([sys.executable, "-m", "nlp", "--help"], capture_output=True,
+                         text=True, timeout=60)
+    assert run.returncode == 0 and "run" in run.stdout
+
+
+def test_interrupted_sweep_writes_no_csv_and_resumes_from_cache(tmp_path):
+    case = load_case(write_case(tmp_path, CIRCLE))
+    out = tmp_path / "out"
+
+    def stop_after_first(done, total, res):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        from nlp.pipeline import run_case
+        run_case(case, out, workers=1, report=stop_after_first)
+    assert not list(out.glob("*.csv"))                    # nothing half-written
+    seen = []
+    results = run_sweep(case, out / ".cache", workers=1,
+                        report=lambda d, t, r: seen.append(r.cached))
+    assert seen == [True, False]                          # the first profile came from cache
+    assert math.isclose(results[0].table["sigma"].iloc[0], 1.0)
