@@ -2,7 +2,9 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test test-slow lint bench phase-diagram clean
+CASES_PAPER := fig2ab fig2c fig2def fig3 fig4 fig5a fig5b fig5c fig5d fig6 fig7 figS3
+
+.PHONY: install test test-slow lint bench phase-diagram paper clean
 
 install: $(STAMP)
 
@@ -25,8 +27,11 @@ bench: install
 	OMP_NUM_THREADS=1 $(PY) bench/solve.py
 
 phase-diagram: install
-	@echo "make phase-diagram: not available yet (the phase-diagram issue has not landed)" >&2
-	@exit 1
+	OMP_NUM_THREADS=1 $(VENV)/bin/nlp run cases/default.yaml
+	@echo "results: results/default/ (profiles.csv, boundaries.csv, phases.csv, *.png)"
+
+paper: install
+	for c in $(CASES_PAPER); do OMP_NUM_THREADS=1 $(VENV)/bin/nlp run cases/$$c.yaml || exit 1; done
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -97,6 +97,8 @@ class Case:
     workers: int = 1
     units: PhysicalUnits | None = None
     path: Path | None = field(default=None, compare=False)
+    #: further particle blocks (``particle:`` given as a list): (shape, vs, ks, aspect ratios)
+    more_particles: tuple = ()
 
     @property
     def output_dir(self) -> Path:
@@ -104,14 +106,17 @@ class Case:
         return Path("results") / self.name
 
     def sweep(self) -> list[SweepPoint]:
-        """Every (v, k, sigma-bar[, aspect ratio]) point: v (or aspect ratio) outer, then k,
-        then sigma-bar, each in the order of the case file."""
-        if self.shape == "ellipse":
-            outer = list(zip(self.reduced_areas, self.aspect_ratios, strict=True))
-        else:
-            outer = [(v, None) for v in self.reduced_areas]
-        return [SweepPoint(v, k, s, q) for v, q in outer
-                for k in self.stiffness_ratios for s in self.tensions]
+        """Every (v, k, sigma-bar[, aspect ratio]) point: per particle block, v (or aspect
+        ratio) outer, then k, then sigma-bar, each in the order of the case file."""
+        points = []
+        blocks = [(self.shape, self.reduced_areas, self.stiffness_ratios, self.aspect_ratios),
+                  *self.more_particles]
+        for shape, vs, ks, qs in blocks:
+            outer = list(zip(vs, qs, strict=True)) if shape == "ellipse" else [(v, None)
+                                                                               for v in vs]
+            points += [SweepPoint(v, k, s, q) for v, q in outer for k in ks
+                       for s in self.tensions]
+        return points
 
     def cache_inputs(self, point: SweepPoint) -> dict[str, Any]:
         """The inputs that determine ``point``'s profile, for ``ProfileCache.key(**inputs)``."""
@@ -199,7 +204,7 @@ def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | Non
     """Validate a case given as a mapping (e.g. parsed YAML); ``source`` names it in errors."""
     src = source
     top = _mapping(src, "", data, _TOP, required=("name", "particle"))
-    shape, vs, ks, qs = _particle(src, top["particle"])
+    (shape, vs, ks, qs), *more = _particles(src, top["particle"])
     units = _units(src, top.get("units"))
     f_step, f_start, shapes_at, branches = _wrapping(src, top.get("wrapping"))
     modes, outer = _numerics(src, top.get("numerics"))
@@ -213,7 +218,7 @@ def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | Non
         modes=modes, outer=outer,
         phase_gammas=_phases(src, top.get("phases")),
         workers=_execution(src, top.get("execution")),
-        units=units, path=path,
+        units=units, path=path, more_particles=tuple(more),
     )
 
 
@@ -382,27 +387,36 @@ def _name(src: str, raw: Any) -> str:
 # Blocks
 
 
-def _particle(src: str, raw: Any) -> tuple[str, tuple, tuple, tuple]:
-    """(shape, reduced areas, stiffness ratios, aspect ratios) of the ``particle`` block."""
-    p = _mapping(src, "particle", raw, _PARTICLE, required=("stiffness_ratio",))
-    shape = _choice(src, "particle.shape", p.get("shape", "free"), ("free", "ellipse"))
-    ks = _values(src, "particle.stiffness_ratio", p["stiffness_ratio"], _SPECS["stiffness_ratio"])
+def _particle(src: str, raw: Any, at: str = "particle") -> tuple[str, tuple, tuple, tuple]:
+    """(shape, reduced areas, stiffness ratios, aspect ratios) of a ``particle`` block."""
+    p = _mapping(src, at, raw, _PARTICLE, required=("stiffness_ratio",))
+    shape = _choice(src, f"{at}.shape", p.get("shape", "free"), ("free", "ellipse"))
+    ks = _values(src, f"{at}.stiffness_ratio", p["stiffness_ratio"], _SPECS["stiffness_ratio"])
     if shape == "free":
         if "aspect_ratio" in p:
-            _fail(src, "particle.aspect_ratio", "only with shape: ellipse", p["aspect_ratio"],
+            _fail(src, f"{at}.aspect_ratio", "only with shape: ellipse", p["aspect_ratio"],
                   "reduced_area for shape: free")
-        raw_v = _require(src, "particle", p, "reduced_area")
-        vs = _values(src, "particle.reduced_area", raw_v, _SPECS["reduced_area"])
+        raw_v = _require(src, at, p, "reduced_area")
+        vs = _values(src, f"{at}.reduced_area", raw_v, _SPECS["reduced_area"])
         return shape, vs, ks, ()
     if "reduced_area" in p:
-        _fail(src, "particle.reduced_area", "replaced by aspect_ratio for shape: ellipse",
+        _fail(src, f"{at}.reduced_area", "replaced by aspect_ratio for shape: ellipse",
               p["reduced_area"], "aspect_ratio")
-    raw_q = _require(src, "particle", p, "aspect_ratio")
+    raw_q = _require(src, at, p, "aspect_ratio")
     if any(math.isfinite(k) for k in ks):
-        _fail(src, "particle.stiffness_ratio", "shape: ellipse is rigid only",
+        _fail(src, f"{at}.stiffness_ratio", "shape: ellipse is rigid only",
               p["stiffness_ratio"], "rigid")
-    qs = _values(src, "particle.aspect_ratio", raw_q, _SPECS["aspect_ratio"])
+    qs = _values(src, f"{at}.aspect_ratio", raw_q, _SPECS["aspect_ratio"])
     return shape, tuple(ellipse_reduced_area(q) for q in qs), ks, qs
+
+
+def _particles(src: str, raw: Any) -> list[tuple[str, tuple, tuple, tuple]]:
+    """One particle block, or a list of them (the sweep is the union of their products)."""
+    if isinstance(raw, list):
+        if not raw:
+            _fail(src, "particle", "empty list", raw, "a particle mapping or a list of them")
+        return [_particle(src, item, f"particle[{i}]") for i, item in enumerate(raw)]
+    return [_particle(src, raw)]
 
 
 def _units(src: str, raw: Any) -> PhysicalUnits | None:

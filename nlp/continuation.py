@@ -4,16 +4,17 @@ Every branch is followed on the common output grid f_k = f_start + k f_step (so 
 compared row by row); between grid points the step adapts: a secant predictor from the last two
 states, and halving of the step (down to ``MIN_STEP``) when a solve fails or the state jumps.
 A branch ends at full wrapping, located by bisection on "the left and right outer membranes
-touch" to ``F_TOL`` (model.md §6), or where it ceases to exist (it merges into another branch, or
-the solver fails at the smallest step).
+touch" to ``F_TOL`` (model.md §6), or where it ceases to exist (it merges into another branch,
+or the solver fails at the smallest step).
 
-Branches (model.md §8): the two mirror-symmetric states of a rod, with its flat side
-(contact centred at s = pi/2 of the free contour) or its tip (s = 0) on the membrane, and the
-asymmetric state, seeded at every grid point from the flat-side state plus a small
-antisymmetric perturbation (its mirror image has the same energy, so one sign suffices), then
-continued forward and backward in f. Round particles (v = 1, no area constraint) have one
-symmetric branch; the asymmetric search is still made for a deformable particle without area
-constraint (the paper finds none).
+Branches (model.md §8): the two mirror-symmetric states of a rod, with its flat side (contact
+centred at s = pi/2 of the free contour) or its tip (s = 0) on the membrane, and the asymmetric
+state: for a concave particle from first contact at one of the two lobes of its flat side
+(where it touches a flat membrane), and seeded at every grid point from the flat-side state
+plus a small antisymmetric perturbation (its mirror image has the same energy, so one sign
+suffices), then continued forward and backward in f. Round particles (v = 1, no area
+constraint) have one symmetric branch; the asymmetric search is still made for a deformable
+particle without area constraint (the paper finds none).
 """
 
 from __future__ import annotations
@@ -27,8 +28,9 @@ import numpy as np
 import pandas as pd
 
 from . import geometry
+from .free_shape import lobe_point
 from .particle import Particle
-from .state import Numerics, State, solve_state
+from .state import Numerics, State, shape_of, solve_state
 from .validation import check_tension
 
 #: Full wrapping is located to this accuracy in f.
@@ -253,13 +255,23 @@ def energy_profile(particle: Particle, sigma: float, *, f_start: float = 0.01,
         if progress:
             progress(max([s.f for s in br.states.values()], default=0.0))
     if can_break and branches == "auto":
-        done["asym"] = _asymmetric_branch(solve, done["flat"], grid)
+        lobe = None if round_circle else lobe_point(shape_of(particle))
+        done["asym"] = _asymmetric_branch(solve, done["flat"], grid, lobe)
     return _assemble(particle, sigma, grid, done, shapes_at)
 
 
-def _asymmetric_branch(solve: _Solver, flat: Branch, grid: np.ndarray) -> Branch:
-    """Seed the asymmetric branch from the flat-side states; continue it both ways."""
+def _asymmetric_branch(solve: _Solver, flat: Branch, grid: np.ndarray,
+                       lobe: float | None) -> Branch:
+    """The asymmetric branch: from first contact at a lobe of a concave particle (``lobe``, the
+    arclength of the lobe on the free contour), and seeded from the flat-side states; each
+    piece continued both ways until it merges into a symmetric branch."""
     br = Branch("asym")
+    stays = lambda s: s.asymmetry > ASYM_TOL  # noqa: E731
+    if lobe is not None:
+        st = solve(float(grid[0]), symmetric=False, center=lobe)
+        if st.converged and stays(st):
+            br.states[0] = st
+            _follow(solve, br, grid, 0, st, +1, False, stays)
     for k in sorted(flat.states):
         if k in br.states:
             continue
@@ -267,7 +279,6 @@ def _asymmetric_branch(solve: _Solver, flat: Branch, grid: np.ndarray) -> Branch
         if st is None:
             continue
         br.states[k] = st
-        stays = lambda s: s.asymmetry > ASYM_TOL  # noqa: E731
         _follow(solve, br, grid, k, st, -1, False, stays)
         _follow(solve, br, grid, k, st, +1, False, stays)
         if br.full is not None:

@@ -55,9 +55,7 @@ class ProfileResult:
 
 def particle_of(point: SweepPoint) -> Particle:
     """The Particle of a sweep point."""
-    if point.aspect_ratio is not None:
-        raise ValueError("particle.shape: ellipse is not supported yet (rigid-shapes issue)")
-    return Particle(point.v, point.k)
+    return Particle(point.v, point.k, point.aspect_ratio)
 
 
 def compute_profile(case: Case, point: SweepPoint) -> ProfileResult:

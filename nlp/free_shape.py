@@ -124,3 +124,45 @@ def _free_shape_cached(v: float, modes: int) -> FreeShape:
     shape = FreeShape(v, best, 0.0, np.zeros((0, 2)))
     bending = math.pi + 2.0 * math.pi * float(np.arange(1, modes + 1) ** 2 @ best ** 2)
     return FreeShape(v, best, bending, contour_from_tangent(shape.tangent))
+
+
+@lru_cache(maxsize=32)
+def ellipse_shape(aspect_ratio: float, *, modes: int = 40) -> FreeShape:
+    """A rigid ellipse of perimeter 2*pi and axis ratio ``aspect_ratio`` >= 1, in the same form
+    Psi(s) = s + sum b_m sin(2ms) (tips at s = 0, pi), by least squares on 4096 points."""
+    q = float(aspect_ratio)
+    if not (q >= 1.0 and math.isfinite(q)):
+        raise ValueError(f"aspect_ratio must be a finite number >= 1, got {aspect_ratio!r}")
+    modes = check_modes(modes)
+    t = np.linspace(0.0, 2.0 * np.pi, 8193)
+    # (x, z) = (sin t, -q cos t): bottom tip at t = 0, counterclockwise
+    speed = np.hypot(np.cos(t), q * np.sin(t))
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+    s *= 2.0 * np.pi / s[-1]
+    psi = np.unwrap(np.arctan2(q * np.sin(t), np.cos(t)))
+    m = np.arange(1, modes + 1)
+    coeffs = np.linalg.lstsq(np.sin(2.0 * np.outer(s, m)), psi - s, rcond=None)[0]
+    shape = FreeShape(None, coeffs, 0.0, np.zeros((0, 2)))
+    bending = math.pi + 2.0 * math.pi * float(m ** 2 @ coeffs ** 2)
+    xy = contour_from_tangent(shape.tangent)
+    area = 0.5 * float(np.sum(xy[:-1, 0] * xy[1:, 1] - xy[1:, 0] * xy[:-1, 1]))
+    return FreeShape(area / math.pi, coeffs, bending, xy)
+
+
+def lobe_point(shape: FreeShape) -> float | None:
+    """Arclength in (0, pi/2) of the lobe of a concave flat side, or None for a convex shape.
+
+    A concave shape resting on its flat side touches a flat membrane at its two lobes, the
+    points beside the concave middle (s = pi/2) with the same tangent direction Psi = pi/2.
+    """
+    if len(shape.coeffs) == 0:
+        return None
+    s = np.linspace(1e-3, np.pi / 2 - 1e-3, 4001)
+    if shape.curvature(np.array([np.pi / 2]))[0] >= 0.0:
+        return None
+    d = shape.tangent(s) - np.pi / 2
+    idx = np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:]))
+    if not len(idx):
+        return None
+    i = idx[0]
+    return float(s[i] - d[i] * (s[i + 1] - s[i]) / (d[i + 1] - d[i]))

@@ -191,7 +191,7 @@ def tilt_deg(xy: np.ndarray) -> float:
     ixz = ((x * z1 + 2 * x * z + 2 * x1 * z1 + x1 * z) * cross).sum() / 24.0 - area * cx * cz
     m = np.array([[ixx, ixz], [ixz, izz]])
     vals, vecs = np.linalg.eigh(m)
-    if vals[1] - vals[0] < 1e-9 * abs(vals[1]):
+    if vals[1] - vals[0] < 1e-4 * abs(vals[1]):
         return float("nan")
     major = vecs[:, 1]
     ang = abs(math.degrees(math.atan2(major[1], major[0])))

@@ -17,12 +17,23 @@ class Particle:
             ref. [21]: the free shape is the circle).
         stiffness_ratio: k = kappa1/kappa2 > 0; ``math.inf`` is the rigid limit (the shape is
             frozen at the free shape of ``reduced_area``).
+        aspect_ratio: for a rigid ellipse of this axis ratio (>= 1) instead of a free shape;
+            ``reduced_area`` is then only a label (the ellipse's own v).
     """
 
     reduced_area: float | None
     stiffness_ratio: float
+    aspect_ratio: float | None = None
 
     def __post_init__(self) -> None:
+        if self.aspect_ratio is not None:
+            q = self.aspect_ratio
+            if isinstance(q, bool) or not isinstance(q, (int, float)) or not (
+                    math.isfinite(q) and q >= 1.0):
+                raise ValueError(f"aspect_ratio must be a finite number >= 1, got {q!r}")
+            if not math.isinf(self.stiffness_ratio):
+                raise ValueError("an ellipse (aspect_ratio) is rigid only: stiffness_ratio "
+                                 f"must be inf, got {self.stiffness_ratio!r}")
         if self.reduced_area is not None:
             object.__setattr__(self, "reduced_area", check_reduced_area(self.reduced_area))
         object.__setattr__(self, "stiffness_ratio", check_stiffness_ratio(self.stiffness_ratio))
@@ -35,4 +46,6 @@ class Particle:
     @property
     def circular(self) -> bool:
         """True when the particle cannot deform away from the circle (v = 1)."""
+        if self.aspect_ratio is not None:
+            return self.aspect_ratio == 1.0
         return self.reduced_area is not None and self.reduced_area >= 1.0 - 1e-12

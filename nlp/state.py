@@ -45,7 +45,7 @@ import numpy as np
 
 from . import geometry
 from .fourier import SineRegion
-from .free_shape import FreeShape, free_shape
+from .free_shape import FreeShape, ellipse_shape, free_shape
 from .particle import Particle
 from .validation import check_modes, check_tension, check_wrapping_degree
 
@@ -376,7 +376,10 @@ def _kind(particle: Particle) -> tuple[str, bool]:
     return "elastic", particle.reduced_area is not None
 
 
-def _shape_of(particle: Particle) -> FreeShape:
+def shape_of(particle: Particle) -> FreeShape:
+    """The particle's free (or rigid ellipse) contour."""
+    if particle.aspect_ratio is not None:
+        return ellipse_shape(particle.aspect_ratio, modes=SHAPE_MODES)
     return free_shape(particle.reduced_area, modes=SHAPE_MODES)
 
 
@@ -491,7 +494,7 @@ def solve_state(particle: Particle, sigma: float, f: float, *, modes: int = 80,
     kind, area = _kind(particle)
     if kind == "rigid" and (particle.circular or particle.reduced_area is None):
         symmetric = True                       # a circle has no asymmetric branch to find
-    shape = _shape_of(particle)
+    shape = shape_of(particle)
     if contact_center is None:
         contact_center = guess.contact_center if guess is not None else math.pi / 2.0
     warm = guess is not None and guess.numerics == numerics

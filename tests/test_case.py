@@ -97,6 +97,14 @@ def test_sweep_order_is_v_then_k_then_sigma() -> None:
     assert points[1].sigma == 2.0 and points[2].k == 1.0 and points[4].v == 0.8
 
 
+def test_list_of_particle_blocks_sweeps_their_union() -> None:
+    case = parse_case(case_with(particle=[{"reduced_area": 0.8, "stiffness_ratio": [1, 5]},
+                                          {"reduced_area": [1.0, 0.6], "stiffness_ratio": "rigid"}],
+                                membrane__tension=1))
+    assert case.sweep() == [SweepPoint(0.8, 1.0, 1.0), SweepPoint(0.8, 5.0, 1.0),
+                            SweepPoint(1.0, math.inf, 1.0), SweepPoint(0.6, math.inf, 1.0)]
+
+
 def test_scalar_becomes_one_element_tuple() -> None:
     case = parse_case(case_with(particle__reduced_area=0.8, membrane__tension=1))
     assert case.reduced_areas == (0.8,) and case.tensions == (1.0,)
@@ -223,7 +231,10 @@ def test_units_block_with_reduced_tension() -> None:
         ({"name": ".."}, "name"),
         ({"name": DELETE}, "name"),
         ({"description": 3}, "description"),
-        ({"particle": [0.8]}, "particle"),
+        ({"particle": [0.8]}, "particle[0]"),
+        ({"particle": []}, "particle"),
+        ({"particle": [{"reduced_area": 0.8, "stiffness_ratio": 0}]},
+         "particle[0].stiffness_ratio"),
         ({"membrane": DELETE}, "membrane.tension"),
         ({"units": {"radius_nm": 40, "kappa_kBT": 20, "tension_mN_per_m": 0.03}},
          "units.tension_mN_per_m"),

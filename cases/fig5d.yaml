@@ -1,0 +1,13 @@
+# Fig. 5(d): the phase diagram without area constraint (the paper's ref. [21]).
+name: fig5d
+particle:
+  reduced_area: [null]
+  stiffness_ratio: [0.1, 1, 5, rigid]
+membrane:
+  tension: [0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0]
+wrapping:
+  f_step: 0.02
+numerics:
+  modes: 32
+phases:
+  gamma: {start: 0, stop: 25, num: 101}
