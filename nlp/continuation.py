@@ -34,7 +34,7 @@ from .state import Numerics, State, shape_of, solve_state
 from .validation import check_tension
 
 #: Full wrapping is located to this accuracy in f.
-F_TOL = 2e-5
+F_TOL = 1e-5
 #: Smallest internal continuation step.
 MIN_STEP = 1.0 / 1024
 #: A state is asymmetric when |psi_L + psi_R| / pi exceeds this.

@@ -1,10 +1,13 @@
-"""Execution of a sweep: one energy profile per (v, k, sigma-bar), serially or in processes.
+"""Execution of a sweep: one energy profile per (v, k, sigma-bar), serially, in processes, or on a
+Dask cluster.
 
 Each profile is computed by :func:`compute_profile` in its own process (``workers > 1``), so no
 Ipopt/MUMPS solver is ever shared between threads; each process builds its solvers once and
 reuses them for all the profiles it is given. Results come back in sweep order, so a parallel
 run writes exactly what a serial run writes. Finished profiles are cached on disk
-(:class:`nlp.store.ProfileCache`) and never recomputed unless ``fresh``.
+(:class:`nlp.store.ProfileCache`) and never recomputed unless ``fresh``. With a Dask
+``scheduler`` (an address such as ``tcp://host:8786``, or a ``distributed.Client``), every
+profile is one task (retried up to twice if a worker dies); results are cached as they arrive.
 """
 
 from __future__ import annotations
@@ -82,7 +85,7 @@ def _worker(case: Case, point: SweepPoint) -> ProfileResult:
 
 def run_sweep(case: Case, cache_dir: Path | None, *, workers: int = 1, fresh: bool = False,
               report: Callable[[int, int, ProfileResult], None] | None = None,
-              ) -> list[ProfileResult]:
+              scheduler: object | None = None) -> list[ProfileResult]:
     """Profiles of every point of ``case.sweep()``, in sweep order.
 
     Args:
@@ -91,6 +94,8 @@ def run_sweep(case: Case, cache_dir: Path | None, *, workers: int = 1, fresh: bo
         workers: processes to use (1: in this process).
         fresh: ignore (and overwrite) cached profiles.
         report: called as ``report(done, total, result)`` after each profile.
+        scheduler: a Dask scheduler address or ``distributed.Client`` (needs ``nlp[dask]``);
+            then ``workers`` is ignored.
     """
     points = case.sweep()
     cache = ProfileCache(cache_dir) if cache_dir is not None else None
@@ -116,7 +121,9 @@ def run_sweep(case: Case, cache_dir: Path | None, *, workers: int = 1, fresh: bo
         if report:
             report(len(results), len(points), res)
 
-    if workers <= 1 or len(todo) <= 1:
+    if scheduler is not None and todo:
+        _run_dask(case, points, todo, scheduler, finish)
+    elif workers <= 1 or len(todo) <= 1:
         for i in todo:
             finish(i, compute_profile(case, points[i]))
     else:
@@ -126,3 +133,21 @@ def run_sweep(case: Case, cache_dir: Path | None, *, workers: int = 1, fresh: bo
             for fut in as_completed(futures):
                 finish(futures[fut], fut.result())
     return [results[i] for i in range(len(points))]
+
+
+def _run_dask(case: Case, points: list[SweepPoint], todo: list[int], scheduler: object,
+              finish: Callable[[int, ProfileResult], None]) -> None:
+    """Profiles as Dask tasks on ``scheduler`` (an address or a Client)."""
+    try:
+        from distributed import Client, as_completed as dask_completed
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ValueError("execution.scheduler needs Dask: pip install 'nlp[dask]'") from exc
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        futures = {client.submit(_worker, case, points[i], pure=False, retries=2): i
+                   for i in todo}
+        for fut in dask_completed(futures):
+            finish(futures[fut], fut.result())
+    finally:
+        if client is not scheduler:
+            client.close()
