@@ -64,7 +64,8 @@ class Numerics:
 
     Attributes:
         modes: sine modes N per region (the paper: 80).
-        nodes: Gauss-Legendre nodes per region (default 2 N + 20).
+        nodes: Gauss-Legendre nodes per region (default N + 16 for ``tail``, 2 N + 20 for
+            ``paper``; see docs/numerics.md).
         outer: ``"tail"`` or ``"paper"`` (module docstring).
         outer_length: length of each Fourier near segment for ``outer="tail"`` (a).
         projection: horizontal projection of each outer membrane for ``outer="paper"`` (a).
@@ -79,7 +80,10 @@ class Numerics:
     def __post_init__(self) -> None:
         check_modes(self.modes)
         if self.nodes is None:
-            object.__setattr__(self, "nodes", 2 * self.modes + 20)
+            # the long outer segment of the paper's basis needs twice the nodes (aliasing of its
+            # high modes, weakly penalised by bending over 20 a, lets the solve run away)
+            nodes = self.modes + 16 if self.outer == "tail" else 2 * self.modes + 20
+            object.__setattr__(self, "nodes", nodes)
         if self.outer not in ("tail", "paper"):
             raise ValueError(f"outer must be 'tail' or 'paper', got {self.outer!r}")
         if not self.outer_length > 0 or not self.projection > 0:
