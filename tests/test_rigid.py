@@ -83,14 +83,15 @@ def test_rigid_ellipse_reorients():
 
 
 @pytest.mark.slow
-def test_stiff_elastic_profiles_approach_rigid():
-    rigid = energy_profile(Particle(0.8, RIGID), 1.0, f_step=0.05, numerics=FAST,
+def test_stiff_elastic_profiles_approach_rigid_like_one_over_k():
+    num = Numerics(modes=40)
+    rigid = energy_profile(Particle(0.8, RIGID), 1.0, f_step=0.05, numerics=num,
                            branches="symmetric").table.set_index("f")["dE_el"]
     gaps = []
-    for k in (10.0, 100.0, 1000.0):
-        el = energy_profile(Particle(0.8, k), 1.0, f_step=0.05, numerics=FAST,
+    for k in (10.0, 100.0):
+        el = energy_profile(Particle(0.8, k), 1.0, f_step=0.05, numerics=num,
                             branches="symmetric").table.set_index("f")["dE_el"]
         common = rigid.index.intersection(el.index)
-        common = common[common < 0.7]
+        common = common[common < 0.75]
         gaps.append(float((rigid[common] - el[common]).abs().max()))
-    assert gaps[0] > gaps[1] > gaps[2] and gaps[2] < 0.02
+    assert 5.0 < gaps[0] / gaps[1] < 15.0 and gaps[1] < 0.05
