@@ -149,16 +149,18 @@ def ellipse_shape(aspect_ratio: float, *, modes: int = 40) -> FreeShape:
     return FreeShape(area / math.pi, coeffs, bending, xy)
 
 
-def lobe_point(shape: FreeShape) -> float | None:
-    """Arclength in (0, pi/2) of the lobe of a concave flat side, or None for a convex shape.
+def lobe_point(shape: FreeShape, min_concavity: float = 0.1) -> float | None:
+    """Arclength in (0, pi/2) of the lobe of a concave flat side, or None.
 
     A concave shape resting on its flat side touches a flat membrane at its two lobes, the
     points beside the concave middle (s = pi/2) with the same tangent direction Psi = pi/2.
+    None for shapes whose flat side has curvature above ``-min_concavity`` (v = 0.8: -0.052,
+    whose dip is too shallow to matter; v = 0.6: -0.48).
     """
     if len(shape.coeffs) == 0:
         return None
     s = np.linspace(1e-3, np.pi / 2 - 1e-3, 4001)
-    if shape.curvature(np.array([np.pi / 2]))[0] >= 0.0:
+    if shape.curvature(np.array([np.pi / 2]))[0] >= -min_concavity:
         return None
     d = shape.tangent(s) - np.pi / 2
     idx = np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:]))

@@ -89,3 +89,15 @@ def test_concave_particle_has_a_gap_at_first_contact_that_closes():
     assert gaps[0] > 2e-4                 # a narrow gap beside the contact region, then a touch
     assert gaps[1] < 0.7 * gaps[0]        # narrowing
     assert gaps[2] < 2e-5                 # closed by f ~ 0.1 (the paper's Fig. 3)
+
+
+@pytest.mark.slow
+def test_symmetry_breaking_moves_towards_half_as_k_grows():
+    starts = []
+    for k in (0.1, 1.0, 10.0):
+        t = energy_profile(Particle(0.8, k), 1.0, f_step=0.01,
+                           numerics=Numerics(modes=20)).table
+        asym = t[t["lowest"] & (t["branch"] == "asymmetric") & (t["f"] > 0.3)]
+        starts.append(asym["f"].min())
+    assert all(s > 0.5 for s in starts)
+    assert starts[0] > starts[1] >= starts[2]
