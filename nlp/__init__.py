@@ -4,8 +4,16 @@ Public API: :class:`Particle`, :func:`solve_state` (one wrapping state as a CasA
 :class:`State`, :class:`Numerics`, :func:`free_shape`.
 """
 
-from .free_shape import FreeShape, free_shape
-from .particle import Particle
-from .state import Numerics, State, solve_state
+import os
+
+# The linear algebra here is small and dense; threaded BLAS only contends with the solver and
+# with parallel sweeps (measured: a 160 x 160 Cholesky took 80 ms with 2 OpenBLAS threads on a
+# busy 2-core machine, 0.08 ms with one). Set before numpy loads; the user's setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from .free_shape import FreeShape, free_shape  # noqa: E402
+from .particle import Particle  # noqa: E402
+from .state import Numerics, State, solve_state  # noqa: E402
 
 __all__ = ["FreeShape", "Numerics", "Particle", "State", "free_shape", "solve_state"]

@@ -10,9 +10,12 @@ or the solver fails at the smallest step).
 Branches (model.md §8): the two mirror-symmetric states of a rod, with its flat side (contact
 centred at s = pi/2 of the free contour) or its tip (s = 0) on the membrane, and the asymmetric
 state: for a concave particle from first contact at one of the two lobes of its flat side
-(where it touches a flat membrane), and seeded at every grid point from the flat-side state
-plus a small antisymmetric perturbation (its mirror image has the same energy, so one sign
-suffices), then continued forward and backward in f. Round particles (v = 1, no area
+(where it touches a flat membrane), and seeded from the flat-side state plus a small
+antisymmetric perturbation (its mirror image has the same energy, so one sign suffices) where
+that state is a saddle of the full problem (:func:`nlp.state.symmetric_state_unstable`; once
+per unstable stretch, and at every grid point where the test does not apply), then continued
+forward and backward in f: backward continuation recovers a subcritical branch below the
+point where the symmetric state loses stability. Round particles (v = 1, no area
 constraint) have one symmetric branch; the asymmetric search is still made for a deformable
 particle without area constraint (the paper finds none).
 """
@@ -30,7 +33,7 @@ import pandas as pd
 from . import geometry
 from .free_shape import lobe_point
 from .particle import Particle
-from .state import Numerics, State, shape_of, solve_state
+from .state import Numerics, State, shape_of, solve_state, symmetric_state_unstable
 from .validation import check_tension
 
 #: Full wrapping is located to this accuracy in f.
@@ -272,11 +275,19 @@ def _asymmetric_branch(solve: _Solver, flat: Branch, grid: np.ndarray,
         if st.converged and stays(st):
             br.states[0] = st
             _follow(solve, br, grid, 0, st, +1, False, stays)
+    stretch_done = False   # an unstable stretch of the flat branch already seeded in vain
     for k in sorted(flat.states):
         if k in br.states:
             continue
+        unstable = symmetric_state_unstable(flat.states[k])
+        if unstable is False:
+            stretch_done = False
+            continue
+        if unstable and stretch_done:
+            continue
         st = _seed_asymmetric(solve, flat.states[k])
         if st is None:
+            stretch_done = bool(unstable)
             continue
         br.states[k] = st
         _follow(solve, br, grid, k, st, -1, False, stays)

@@ -139,7 +139,8 @@ def _run_dask(case: Case, points: list[SweepPoint], todo: list[int], scheduler: 
               finish: Callable[[int, ProfileResult], None]) -> None:
     """Profiles as Dask tasks on ``scheduler`` (an address or a Client)."""
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise ValueError("execution.scheduler needs Dask: pip install 'nlp[dask]'") from exc
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)

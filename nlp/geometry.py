@@ -165,7 +165,12 @@ def near_part(piece: np.ndarray, reach: float) -> np.ndarray:
 def membranes_touch(geo: Geometry, reach: float = 8.0) -> bool:
     """True if the left and right outer membranes meet or cross (full wrapping or beyond)."""
     left, right = outer_pieces(geo.parts)
-    return segments_intersect(near_part(left, reach), near_part(right, reach))
+    left, right = near_part(left, reach), near_part(right, reach)
+    lo, hi = np.maximum(left.min(axis=0), right.min(axis=0)), np.minimum(left.max(axis=0),
+                                                                        right.max(axis=0))
+    if (lo > hi).any():          # disjoint bounding boxes: far from touching (the usual case)
+        return False
+    return segments_intersect(left, right)
 
 
 def membrane_crosses(geo: Geometry, edge_gap: float, tol: float = 1e-4) -> bool:

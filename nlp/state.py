@@ -626,3 +626,70 @@ def _assign(prob: Problem, state: State) -> dict:
         keep = (near | inside) & (dist >= EDGE_GAP)
         out[side] = np.where(keep, nearest, -1)
     return out
+
+
+@lru_cache(maxsize=16)
+def _curvature_functions(kind: str, area: bool, numerics: Numerics,
+                         contact: bool) -> tuple[ca.Function, ...]:
+    """Gradient of the energy, constraint Jacobian and Lagrangian Hessian of the full NLP."""
+    prob = problem(kind, area, False, numerics, contact)
+    w = ca.MX.sym("w", prob.n_w)
+    p = ca.MX.sym("p", prob.n_p)
+    lam = ca.MX.sym("lam", prob.n_g)
+    energy = prob.objective(w, p)
+    g = prob.constraints(w, p)
+    lagrangian = energy + ca.dot(lam, g)
+    return (ca.Function("energy_grad", [w, p], [ca.gradient(energy, w)]),
+            ca.Function("constraint_jac", [w, p], [ca.jacobian(g, w)]),
+            ca.Function("lagrangian_hess", [w, p, lam], [ca.hessian(lagrangian, w)[0]]))
+
+
+def symmetric_state_unstable(state: State, tol: float = 1e-6) -> bool | None:
+    """True if a mirror-symmetric state is a saddle of the full (asymmetric) problem: the
+    Hessian of its Lagrangian, reduced to the tangent space of the constraints (with the
+    binding non-penetration rows, mirrored to both sides), has a curvature below ``-tol`` (a
+    Cholesky test), so a lower asymmetric state lies nearby. None for a state that is not
+    symmetric."""
+    if not state.symmetric:
+        return None
+    particle, num = state.particle, state.numerics
+    kind, area = _kind(particle)
+    contact = bool(state.assignment)
+    prob = problem(kind, area, False, num, contact)
+    grad, jac, hess = _curvature_functions(kind, area, num, contact)
+    active = np.ones(prob.n_g, dtype=bool)
+    assignment = {}
+    if contact:
+        left = state.assignment["L"]
+        right = np.full_like(left, -1)
+        right[::-1] = np.where(left >= 0, len(left) - 1 - left, -1)   # mirror image
+        assignment = {"L": left, "R": right}
+        sym_lam = np.abs(state.lam_g[-len(left):]) > 1e-10             # binding on the left
+        active[prob.g_contact] = np.concatenate([sym_lam, sym_lam[::-1]])
+    p = _params(prob, particle, shape_of(particle), state.sigma, state.f,
+                state.contact_center or 0.0, assignment)
+    w = state.x_full
+    j = np.array(jac(w, p)).reshape(prob.n_g, prob.n_w)[active]
+    lam = np.zeros(prob.n_g)
+    if active.any():
+        lam[active] = -np.linalg.lstsq(j.T, np.array(grad(w, p)).ravel(), rcond=None)[0]
+    h = np.array(hess(w, p, lam))
+    h[np.abs(h) < 1e-150] = 0.0
+    fixed = ("len_L", "len_R") if num.outer == "tail" else ("beta_L", "beta_R")
+    free = np.ones(prob.n_w, dtype=bool)
+    for name in fixed:
+        free[prob.layout[name]] = False
+    j, h = j[:, free], h[np.ix_(free, free)]
+    if len(j):
+        _, sv, vt = np.linalg.svd(j)
+        z = vt[int((sv > 1e-10 * max(sv.max(), 1.0)).sum()):].T
+    else:
+        z = np.eye(h.shape[0])
+    z[np.abs(z) < 1e-150] = 0.0            # denormals make the BLAS calls 100x slower
+    reduced = z.T @ h @ z
+    reduced[np.abs(reduced) < 1e-150] = 0.0
+    try:
+        np.linalg.cholesky(reduced + tol * np.eye(len(reduced)))
+    except np.linalg.LinAlgError:
+        return True
+    return False
