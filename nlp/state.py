@@ -570,6 +570,15 @@ def _solve_contact(prob: Problem, particle: Particle, shape: FreeShape, sigma: f
     return state
 
 
+def _contact_tolerance(prob: Problem, x_full: np.ndarray) -> float:
+    """Depth below which the membrane entering the particle is not resolved: non-penetration
+    holds at the membrane nodes, and between nodes spaced h apart the membrane can dip in by
+    about h^2/2 (curvature difference ~1). h is the largest node spacing of the outer segments."""
+    length = max(float(x_full[prob.layout["len_L"]][0]), float(x_full[prob.layout["len_R"]][0]))
+    h = length * float(np.max(np.diff(prob.region.tau)))
+    return max(1e-4, 0.5 * h * h)
+
+
 def _binding_unchanged(prob: Problem, state: State, old: dict, new: dict) -> bool:
     """True if every binding non-penetration row keeps its particle node (rows that do not bind
     may change their nearest node without changing the solution)."""
@@ -593,7 +602,10 @@ def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f
     geo = geometry.assemble(prob, particle, shape, sigma, f, s_c, x_full)
     geo.parts["nodes"] = [np.array(a) for a in prob.node_xy(w, p)]
     psi_l, psi_r = geo.psi_left, geo.psi_right
-    crossing = geometry.membrane_crosses(geo, edge_gap=EDGE_GAP)
+    # without non-penetration rows any resolved entry (1e-4) is a crossing that switches them
+    # on; with them, only an entry deeper than the node spacing can resolve
+    tol = _contact_tolerance(prob, x_full) if prob.contact else 1e-4
+    crossing = geometry.membrane_crosses(geo, edge_gap=EDGE_GAP, tol=tol)
     ok = bool(stats["success"]) and residual < 1e-8 and not crossing
     return State(
         particle=particle, f=f, sigma=sigma, symmetric=prob.symmetric,
