@@ -36,7 +36,7 @@ _MISSING: Any = object()
 _NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
 _TOP = ("name", "description", "particle", "membrane", "adhesion", "wrapping", "numerics",
-        "phases", "units", "execution")
+        "phases", "units", "execution", "design")
 _PARTICLE = ("reduced_area", "stiffness_ratio", "shape", "aspect_ratio")
 _WRAPPING = ("f_step", "f_start", "shapes_at", "branches")
 _NUMERICS = ("modes", "outer")
@@ -46,6 +46,7 @@ _UNITS_LISTS = ("tension_mN_per_m", "adhesion_kBT_per_nm2", "ligand_density_per_
                 "bond_energy_kBT")
 _UNITS_ADHESION = ("adhesion_kBT_per_nm2", "ligand_density_per_um2", "bond_energy_kBT")
 _RANGE = ("start", "stop", "num", "spacing")
+_DESIGN = ("reduced_area", "tolerance", "grid")
 
 
 class CaseError(ValueError):
@@ -69,6 +70,21 @@ class SweepPoint:
 
 
 @dataclass(frozen=True)
+class DesignSpec:
+    """The ``design:`` block: the v interval [v_start, v_stop] searched (0 < v_start < v_stop
+    <= 1), the bisection tolerance in v (> 0) and the number of coarse v points (>= 2)."""
+
+    v_start: float = 0.5
+    v_stop: float = 1.0
+    tolerance: float = 0.005
+    grid: int = 6
+
+    def grid_points(self) -> tuple[float, ...]:
+        """The coarse v grid: ``grid`` evenly spaced values from v_start to v_stop."""
+        return tuple(float(x) for x in np.linspace(self.v_start, self.v_stop, self.grid))
+
+
+@dataclass(frozen=True)
 class Case:
     """A validated case. Reduced units throughout (model.md §1).
 
@@ -77,6 +93,8 @@ class Case:
     ``math.inf`` = rigid. ``tensions``: sigma-bar values. ``adhesion``: gamma-bar values for
     energy curves. ``phase_gammas``: gamma-bar grid of phase maps. ``units``: the physical
     inputs when the case had a ``units:`` block, else None. ``path``: the case file, if any.
+    ``design``: the ``design:`` block, if any (then ``reduced_areas`` is its coarse grid and
+    there is exactly one k, sigma-bar and gamma-bar).
     """
 
     name: str
@@ -99,6 +117,7 @@ class Case:
     path: Path | None = field(default=None, compare=False)
     #: further particle blocks (``particle:`` given as a list): (shape, vs, ks, aspect ratios)
     more_particles: tuple = ()
+    design: DesignSpec | None = None
 
     @property
     def output_dir(self) -> Path:
@@ -204,11 +223,13 @@ def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | Non
     """Validate a case given as a mapping (e.g. parsed YAML); ``source`` names it in errors."""
     src = source
     top = _mapping(src, "", data, _TOP, required=("name", "particle"))
-    (shape, vs, ks, qs), *more = _particles(src, top["particle"])
+    design = _design(src, top)
+    (shape, vs, ks, qs), *more = _particles(
+        src, top["particle"], design.grid_points() if design else None)
     units = _units(src, top.get("units"))
     f_step, f_start, shapes_at, branches = _wrapping(src, top.get("wrapping"))
     modes, outer = _numerics(src, top.get("numerics"))
-    return Case(
+    case = Case(
         name=_name(src, top["name"]),
         description=_text(src, "description", top.get("description", "")),
         shape=shape, reduced_areas=vs, stiffness_ratios=ks, aspect_ratios=qs,
@@ -218,8 +239,11 @@ def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | Non
         modes=modes, outer=outer,
         phase_gammas=_phases(src, top.get("phases")),
         workers=_execution(src, top.get("execution")),
-        units=units, path=path, more_particles=tuple(more),
+        units=units, path=path, more_particles=tuple(more), design=design,
     )
+    if design is not None:
+        _check_design_values(src, top, case)
+    return case
 
 
 # ---------------------------------------------------------------------------------------------
@@ -387,8 +411,10 @@ def _name(src: str, raw: Any) -> str:
 # Blocks
 
 
-def _particle(src: str, raw: Any, at: str = "particle") -> tuple[str, tuple, tuple, tuple]:
-    """(shape, reduced areas, stiffness ratios, aspect ratios) of a ``particle`` block."""
+def _particle(src: str, raw: Any, at: str = "particle",
+              placeholder_v: tuple[float, ...] | None = None) -> tuple[str, tuple, tuple, tuple]:
+    """(shape, reduced areas, stiffness ratios, aspect ratios) of a ``particle`` block;
+    ``placeholder_v`` stands in for an absent ``reduced_area`` (a design case's grid)."""
     p = _mapping(src, at, raw, _PARTICLE, required=("stiffness_ratio",))
     shape = _choice(src, f"{at}.shape", p.get("shape", "free"), ("free", "ellipse"))
     ks = _values(src, f"{at}.stiffness_ratio", p["stiffness_ratio"], _SPECS["stiffness_ratio"])
@@ -396,6 +422,8 @@ def _particle(src: str, raw: Any, at: str = "particle") -> tuple[str, tuple, tup
         if "aspect_ratio" in p:
             _fail(src, f"{at}.aspect_ratio", "only with shape: ellipse", p["aspect_ratio"],
                   "reduced_area for shape: free")
+        if placeholder_v is not None and "reduced_area" not in p:
+            return shape, placeholder_v, ks, ()
         raw_v = _require(src, at, p, "reduced_area")
         vs = _values(src, f"{at}.reduced_area", raw_v, _SPECS["reduced_area"])
         return shape, vs, ks, ()
@@ -410,13 +438,14 @@ def _particle(src: str, raw: Any, at: str = "particle") -> tuple[str, tuple, tup
     return shape, tuple(ellipse_reduced_area(q) for q in qs), ks, qs
 
 
-def _particles(src: str, raw: Any) -> list[tuple[str, tuple, tuple, tuple]]:
+def _particles(src: str, raw: Any, placeholder_v: tuple[float, ...] | None = None,
+               ) -> list[tuple[str, tuple, tuple, tuple]]:
     """One particle block, or a list of them (the sweep is the union of their products)."""
     if isinstance(raw, list):
         if not raw:
             _fail(src, "particle", "empty list", raw, "a particle mapping or a list of them")
         return [_particle(src, item, f"particle[{i}]") for i, item in enumerate(raw)]
-    return [_particle(src, raw)]
+    return [_particle(src, raw, placeholder_v=placeholder_v)]
 
 
 def _units(src: str, raw: Any) -> PhysicalUnits | None:
@@ -493,3 +522,67 @@ def _execution(src: str, raw: Any) -> int:
         return 1
     ex = _mapping(src, "execution", raw, ("workers",))
     return _integer(src, "execution.workers", ex.get("workers", 1), 1)
+
+
+def _design(src: str, top: Mapping[str, Any]) -> DesignSpec | None:
+    """The ``design:`` block (all keys optional), or None; refuses particle inputs that clash
+    with it (a list of particle blocks, shape: ellipse, a reduced_area)."""
+    if "design" not in top:
+        return None
+    raw = top["design"]
+    d = _mapping(src, "design", {} if raw is None else raw, _DESIGN)
+    default = DesignSpec()
+    v_start, v_stop = default.v_start, default.v_stop
+    if "reduced_area" in d:
+        r = _mapping(src, "design.reduced_area", d["reduced_area"], ("start", "stop"),
+                     required=("start", "stop"))
+        interval = "0 < start < stop <= 1"
+        spec = _Num("a number in (0, 1]; " + interval, _via(check_reduced_area))
+        v_start = _number(src, "design.reduced_area.start", r["start"], spec)
+        v_stop = _number(src, "design.reduced_area.stop", r["stop"], spec)
+        if not v_start < v_stop:
+            _fail(src, "design.reduced_area", "empty interval", dict(r), interval)
+    tolerance = _number(src, "design.tolerance", d.get("tolerance", default.tolerance),
+                        _SPECS["positive"])
+    grid = _integer(src, "design.grid", d.get("grid", default.grid), 2)
+    particle = top["particle"]
+    if isinstance(particle, list):
+        _fail(src, "particle", "one particle block only with design:", particle,
+              "a single particle mapping")
+    if isinstance(particle, Mapping):
+        if particle.get("shape", "free") != "free":
+            _fail(src, "particle.shape", "only shape: free with design:", particle["shape"],
+                  "free")
+        if "reduced_area" in particle:
+            _fail(src, "particle.reduced_area", "not used with design: (v is searched over "
+                  "design.reduced_area)", particle["reduced_area"], "leave it out")
+    return DesignSpec(v_start=v_start, v_stop=v_stop, tolerance=tolerance, grid=grid)
+
+
+def _check_design_values(src: str, top: Mapping[str, Any], case: Case) -> None:
+    """A design case has exactly one stiffness ratio, one tension and one adhesion value."""
+    units = case.units
+    if len(case.stiffness_ratios) != 1:
+        _fail(src, "particle.stiffness_ratio", "exactly one value with design:",
+              list(case.stiffness_ratios), "one k > 0, or rigid")
+    if len(case.tensions) != 1:
+        if units is not None and units.tension_mN_per_m is not None:
+            key, got = "units.tension_mN_per_m", list(units.tension_mN_per_m)
+        else:
+            key, got = "membrane.tension", top["membrane"]["tension"]
+        _fail(src, key, "exactly one value with design:", got, "one tension")
+    if len(case.adhesion) == 1:
+        return
+    if "adhesion" in top:
+        key, got = "adhesion", top["adhesion"]
+    elif units is not None and units.adhesion_kBT_per_nm2 is not None:
+        key, got = "units.adhesion_kBT_per_nm2", list(units.adhesion_kBT_per_nm2)
+    elif units is not None and units.ligand_density_per_um2 is not None:
+        key = ("units.ligand_density_per_um2" if len(units.ligand_density_per_um2) > 1
+               else "units.bond_energy_kBT")
+        got = list(getattr(units, key.split(".")[1]))
+    else:
+        _fail(src, "adhesion", "missing required key (design: needs one adhesion)", _MISSING,
+              "adhesion (gamma-bar) or units.adhesion_kBT_per_nm2 / units."
+              "ligand_density_per_um2 + units.bond_energy_kBT")
+    _fail(src, key, "exactly one value with design:", got, "one adhesion")

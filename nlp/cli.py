@@ -1,4 +1,5 @@
-"""Command line: ``nlp run CASE.yaml [--out DIR] [--workers N] [--fresh]``.
+"""Command line: ``nlp run CASE.yaml [--out DIR] [--workers N] [--fresh]`` and
+``nlp design CASE.yaml [--out DIR] [--workers N] [--fresh]`` (the smallest fully wrapped v).
 
 Thin: parse, validate, call :func:`nlp.pipeline.run_case`, report. Bad input ends with a one-line
 message and exit status 2, never a traceback.
@@ -13,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from .case import CaseError, load_case
+from .case import Case, CaseError, load_case
 from .execute import ProfileResult
 
 
@@ -34,6 +35,19 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--fresh", action="store_true",
                      help="recompute every profile, ignoring the cache")
     run.add_argument("--quiet", action="store_true", help="no progress output")
+    design = sub.add_parser(
+        "design", help="phase against v and the smallest v that is fully wrapped",
+        description="Bisect in the reduced area v for the smallest v at which the particle is "
+                    "fully wrapped (a case with a design: block; see docs/design.md).")
+    design.add_argument("case", type=Path, help="the YAML case file (with a design: block)")
+    design.add_argument("--out", type=Path, default=None,
+                        help="output directory (default: results/<name>/)")
+    design.add_argument("--workers", type=int, default=None,
+                        help="worker processes (default: the case's execution.workers, else "
+                             "all cores)")
+    design.add_argument("--fresh", action="store_true",
+                        help="recompute every profile, ignoring the cache")
+    design.add_argument("--quiet", action="store_true", help="no progress output")
     return p
 
 
@@ -72,6 +86,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"nlp: --workers must be >= 1, got {args.workers}", file=sys.stderr)
         return 2
     workers = args.workers or (case.workers if case.workers > 1 else (os.cpu_count() or 1))
+    if args.command == "design":
+        return _design(args, case, workers)
     from .pipeline import run_case  # imported late: --help and bad cases stay instant
 
     out = args.out or case.output_dir
@@ -91,6 +107,36 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quiet:
         print(f"nlp: wrote {len(written)} files to {out}/:", ", ".join(sorted(written)),
               file=sys.stderr)
+    return 0
+
+
+def _design(args: argparse.Namespace, case: Case, workers: int) -> int:
+    """``nlp design``: run the bisection of :func:`nlp.design.design_scan`, print its summary."""
+    if case.design is None:
+        print(f"nlp: {args.case}: design: missing block (got nothing; allowed: a design: "
+              "mapping with reduced_area, tolerance, grid, all optional, e.g. design: {})",
+              file=sys.stderr)
+        return 2
+    from .design import design_scan  # imported late: --help and bad cases stay instant
+
+    out = args.out or case.output_dir
+    if not args.quiet:
+        print(f"nlp: {case.name}: design scan, {case.design.grid} coarse v + bisection, "
+              f"{workers} worker(s) -> {out}/", file=sys.stderr)
+    try:
+        result = design_scan(case, out, workers=workers, fresh=args.fresh,
+                             report=_reporter(args.quiet))
+    except KeyboardInterrupt:
+        print("nlp: interrupted; finished profiles are cached, no partial CSV was written",
+              file=sys.stderr)
+        return 130
+    except ValueError as exc:
+        print(f"nlp: {args.case}: {exc}", file=sys.stderr)
+        return 2
+    print(result.summary())
+    if not args.quiet:
+        print(f"nlp: wrote {len(result.written)} files to {out}/:",
+              ", ".join(sorted(result.written)), file=sys.stderr)
     return 0
 
 
