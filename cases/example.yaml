@@ -38,3 +38,5 @@ phases:                           # optional: gamma-bar grid of the (sigma, gamm
 
 execution:
   workers: 2                      # parallel worker processes, integer >= 1 (optional, default 1)
+# execution:
+#   scheduler: tcp://scheduler-host:8786   # run the profiles on a Dask cluster (nlp[dask])

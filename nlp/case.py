@@ -113,6 +113,8 @@ class Case:
     branches: str = "auto"
     phase_gammas: tuple[float, ...] = ()
     workers: int = 1
+    #: Dask scheduler address (``execution.scheduler``), or None for local processes
+    scheduler: str | None = None
     units: PhysicalUnits | None = None
     path: Path | None = field(default=None, compare=False)
     #: further particle blocks (``particle:`` given as a list): (shape, vs, ks, aspect ratios)
@@ -229,6 +231,7 @@ def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | Non
     units = _units(src, top.get("units"))
     f_step, f_start, shapes_at, branches = _wrapping(src, top.get("wrapping"))
     modes, outer = _numerics(src, top.get("numerics"))
+    workers, scheduler = _execution(src, top.get("execution"))
     case = Case(
         name=_name(src, top["name"]),
         description=_text(src, "description", top.get("description", "")),
@@ -238,7 +241,7 @@ def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | Non
         f_step=f_step, f_start=f_start, shapes_at=shapes_at, branches=branches,
         modes=modes, outer=outer,
         phase_gammas=_phases(src, top.get("phases")),
-        workers=_execution(src, top.get("execution")),
+        workers=workers, scheduler=scheduler,
         units=units, path=path, more_particles=tuple(more), design=design,
     )
     if design is not None:
@@ -517,11 +520,19 @@ def _phases(src: str, raw: Any) -> tuple[float, ...]:
     return _values(src, "phases.gamma", ph["gamma"], _SPECS["gamma"])
 
 
-def _execution(src: str, raw: Any) -> int:
+def _execution(src: str, raw: Any) -> tuple[int, str | None]:
+    """(workers, Dask scheduler address or None) of the ``execution`` block."""
     if raw is None:
-        return 1
-    ex = _mapping(src, "execution", raw, ("workers",))
-    return _integer(src, "execution.workers", ex.get("workers", 1), 1)
+        return 1, None
+    ex = _mapping(src, "execution", raw, ("workers", "scheduler"))
+    workers = _integer(src, "execution.workers", ex.get("workers", 1), 1)
+    scheduler = ex.get("scheduler")
+    if scheduler is not None:
+        scheduler = _text(src, "execution.scheduler", scheduler)
+        if not scheduler:
+            _fail(src, "execution.scheduler", "empty", scheduler,
+                  "a Dask scheduler address such as tcp://host:8786")
+    return workers, scheduler
 
 
 def _design(src: str, top: Mapping[str, Any]) -> DesignSpec | None:

@@ -32,6 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--workers", type=int, default=None,
                      help="worker processes (default: the case's execution.workers, else all "
                           "cores)")
+    run.add_argument("--scheduler", default=None,
+                     help="run the profiles on a Dask cluster at this address (needs nlp[dask]; "
+                          "default: the case's execution.scheduler, else local processes)")
     run.add_argument("--fresh", action="store_true",
                      help="recompute every profile, ignoring the cache")
     run.add_argument("--quiet", action="store_true", help="no progress output")
@@ -96,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
     try:
         written = run_case(case, out, workers=workers, fresh=args.fresh,
+                           scheduler=args.scheduler or case.scheduler,
                            report=_reporter(args.quiet))
     except KeyboardInterrupt:
         print("nlp: interrupted; finished profiles are cached, no partial CSV was written",

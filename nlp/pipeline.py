@@ -63,16 +63,17 @@ def _with_units(case: Case, df: pd.DataFrame) -> pd.DataFrame:
 
 
 def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = None,
-             fresh: bool = False,
+             fresh: bool = False, scheduler: object | None = None,
              report: Callable[[int, int, ProfileResult], None] | None = None) -> dict[str, Path]:
     """Run ``case`` and write its tables and figures to ``out_dir`` (default results/<name>/).
 
+    ``scheduler``: a Dask scheduler address or Client (see :func:`nlp.execute.run_sweep`).
     Returns the written files by name.
     """
     out = Path(out_dir) if out_dir is not None else case.output_dir
     out.mkdir(parents=True, exist_ok=True)
     results = run_sweep(case, out / ".cache", workers=workers or case.workers, fresh=fresh,
-                        report=report)
+                        report=report, scheduler=scheduler)
     written: dict[str, Path] = {}
 
     def csv(name: str, df: pd.DataFrame) -> None:

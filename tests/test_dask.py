@@ -32,3 +32,20 @@ def test_local_cluster_matches_serial(tmp_path):
     # finished profiles are cached and not recomputed
     again = run_sweep(case, tmp_path / "cache", workers=1)
     assert all(r.cached for r in again)
+
+
+def test_scheduler_address_from_the_case_and_cli(tmp_path):
+    import yaml
+
+    from nlp import cli
+
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    with cluster:
+        data = CASE | {"execution": {"scheduler": cluster.scheduler_address}}
+        data["particle"] = {"reduced_area": [1.0], "stiffness_ratio": ["rigid"]}
+        path = tmp_path / "c.yaml"
+        path.write_text(yaml.safe_dump(data))
+        assert cli.main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    prof = pd.read_csv(tmp_path / "o" / "profiles.csv")
+    assert len(prof) > 0 and prof["converged"].all()
