@@ -12,8 +12,8 @@ centred at s = pi/2 of the free contour) or its tip (s = 0) on the membrane, and
 state: for a concave particle from first contact at one of the two lobes of its flat side
 (where it touches a flat membrane), and seeded from the flat-side state plus a small
 antisymmetric perturbation (its mirror image has the same energy, so one sign suffices) where
-that state is a saddle of the full problem (:func:`nlp.state.symmetric_state_unstable`; once
-per unstable stretch, and at every grid point where the test does not apply), then continued
+that state is a saddle of the full problem (:func:`nlp.state.symmetric_state_unstable`), until
+a seed falls into another symmetric state (the branch has merged into it), then continued
 forward and backward in f: backward continuation recovers a subcritical branch below the
 point where the symmetric state loses stability. Round particles (v = 1, no area
 constraint) have one symmetric branch; the asymmetric search is still made for a deformable
@@ -190,8 +190,9 @@ def _follow(solve: _Solver, branch: Branch, grid: np.ndarray, k0: int, start: St
         branch.stop = branch.stop or "end of f range"
 
 
-def _seed_asymmetric(solve: _Solver, sym: State) -> State | None:
-    """The asymmetric state near a symmetric one, if there is a distinct lower one."""
+def _seed_asymmetric(solve: _Solver, sym: State) -> tuple[State | None, bool]:
+    """(the asymmetric state near a symmetric one if there is a distinct lower one, whether
+    the seed went to another symmetric state well below it instead)."""
     x = sym.x_full.copy()
     lay = _full_layout(sym)
     if "alpha_L" in lay:
@@ -201,8 +202,8 @@ def _seed_asymmetric(solve: _Solver, sym: State) -> State | None:
         x[lay["s0"]] += SEED
     st = solve(sym.f, _copy_with(sym, x), symmetric=False, center=sym.contact_center)
     if st.converged and st.asymmetry > ASYM_TOL and st.dE_el < sym.dE_el - 1e-9:
-        return st
-    return None
+        return st, False
+    return None, bool(st.converged and st.dE_el < sym.dE_el - 1e-3)
 
 
 def _full_layout(state: State) -> dict:
@@ -285,9 +286,11 @@ def _asymmetric_branch(solve: _Solver, flat: Branch, grid: np.ndarray,
             continue
         if unstable and stretch_done:
             continue
-        st = _seed_asymmetric(solve, flat.states[k])
+        st, elsewhere = _seed_asymmetric(solve, flat.states[k])
         if st is None:
-            stretch_done = bool(unstable)
+            # the seed fell into another (symmetric) state: the asymmetric branch has merged
+            # into it, and later seeds in this unstable stretch would fall there too
+            stretch_done = bool(unstable) and elsewhere
             continue
         br.states[k] = st
         _follow(solve, br, grid, k, st, -1, False, stays)

@@ -656,7 +656,7 @@ def _curvature_functions(kind: str, area: bool, numerics: Numerics,
             ca.Function("lagrangian_hess", [w, p, lam], [ca.hessian(lagrangian, w)[0]]))
 
 
-def symmetric_state_unstable(state: State, tol: float = 1e-6) -> bool | None:
+def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     """True if a mirror-symmetric state is a saddle of the full (asymmetric) problem: the
     Hessian of its Lagrangian, reduced to the tangent space of the constraints (with the
     binding non-penetration rows, mirrored to both sides), has a curvature below ``-tol`` (a
@@ -676,11 +676,13 @@ def symmetric_state_unstable(state: State, tol: float = 1e-6) -> bool | None:
         right = np.full_like(left, -1)
         right[::-1] = np.where(left >= 0, len(left) - 1 - left, -1)   # mirror image
         assignment = {"L": left, "R": right}
-        sym_lam = np.abs(state.lam_g[-len(left):]) > 1e-10             # binding on the left
-        active[prob.g_contact] = np.concatenate([sym_lam, sym_lam[::-1]])
     p = _params(prob, particle, shape_of(particle), state.sigma, state.f,
                 state.contact_center or 0.0, assignment)
     w = state.x_full
+    if contact:   # binding rows: assigned and touching (gap below 1e-7)
+        gap = np.array(prob.constraints(w, p)).ravel()[prob.g_contact]
+        assigned = np.concatenate([assignment["L"] >= 0, assignment["R"] >= 0])
+        active[prob.g_contact] = assigned & (gap < 1e-7)
     j = np.array(jac(w, p)).reshape(prob.n_g, prob.n_w)[active]
     lam = np.zeros(prob.n_g)
     if active.any():
