@@ -97,21 +97,28 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quiet:
         print(f"nlp: {case.name}: {len(case.sweep())} profiles, {workers} worker(s) -> {out}/",
               file=sys.stderr)
-    try:
-        written = run_case(case, out, workers=workers, fresh=args.fresh,
-                           scheduler=args.scheduler or case.scheduler,
-                           report=_reporter(args.quiet))
-    except KeyboardInterrupt:
-        print("nlp: interrupted; finished profiles are cached, no partial CSV was written",
-              file=sys.stderr)
-        return 130
-    except ValueError as exc:
-        print(f"nlp: {args.case}: {exc}", file=sys.stderr)
-        return 2
+    written, code = _guarded(args, lambda: run_case(
+        case, out, workers=workers, fresh=args.fresh, scheduler=args.scheduler or case.scheduler,
+        report=_reporter(args.quiet)))
+    if code:
+        return code
     if not args.quiet:
         print(f"nlp: wrote {len(written)} files to {out}/:", ", ".join(sorted(written)),
               file=sys.stderr)
     return 0
+
+
+def _guarded(args: argparse.Namespace, call):
+    """(result, 0) of ``call()``, or (None, exit status) after a one-line message."""
+    try:
+        return call(), 0
+    except KeyboardInterrupt:
+        print("nlp: interrupted; finished profiles are cached, no partial CSV was written",
+              file=sys.stderr)
+        return None, 130
+    except ValueError as exc:
+        print(f"nlp: {args.case}: {exc}", file=sys.stderr)
+        return None, 2
 
 
 def _design(args: argparse.Namespace, case: Case, workers: int) -> int:
@@ -127,16 +134,11 @@ def _design(args: argparse.Namespace, case: Case, workers: int) -> int:
     if not args.quiet:
         print(f"nlp: {case.name}: design scan, {case.design.grid} coarse v + bisection, "
               f"{workers} worker(s) -> {out}/", file=sys.stderr)
-    try:
-        result = design_scan(case, out, workers=workers, fresh=args.fresh,
-                             report=_reporter(args.quiet))
-    except KeyboardInterrupt:
-        print("nlp: interrupted; finished profiles are cached, no partial CSV was written",
-              file=sys.stderr)
-        return 130
-    except ValueError as exc:
-        print(f"nlp: {args.case}: {exc}", file=sys.stderr)
-        return 2
+    result, code = _guarded(args, lambda: design_scan(case, out, workers=workers,
+                                                      fresh=args.fresh,
+                                                      report=_reporter(args.quiet)))
+    if code:
+        return code
     print(result.summary())
     if not args.quiet:
         print(f"nlp: wrote {len(result.written)} files to {out}/:",
