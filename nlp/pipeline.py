@@ -18,6 +18,7 @@ from .case import Case
 from .continuation import COLUMNS
 from .execute import ProfileResult, run_sweep
 from .store import write_csv_atomic
+from .units import energy_kBT_per_nm
 
 #: Extra figures a case may ask for (``figures:``), besides the defaults.
 FIGURES = ("profiles", "shapes", "energy", "phase_diagram", "coexistence", "phase_map",
@@ -54,12 +55,20 @@ def _symmetry_windows(profiles: pd.DataFrame) -> pd.DataFrame:
 
 
 def _with_units(case: Case, df: pd.DataFrame) -> pd.DataFrame:
-    """Physical-unit columns next to the reduced ones, when the case has a ``units:`` block."""
-    if case.units is None or df.empty:
+    """Physical-unit columns next to the reduced ones, when the case has a ``units:`` block:
+    tension (mN/m), temperature (K), adhesion (k_BT/nm^2), and energies (``dE_el``, ``dE``) in
+    k_BT per nm of out-of-plane length (``*_kBT_per_nm``)."""
+    if case.units is None or df.empty or "sigma" not in df:
         return df
-    extra = [case.physical_columns(s, g) for s, g in
-             zip(df["sigma"], df["gamma"] if "gamma" in df else [None] * len(df), strict=True)]
-    return pd.concat([df.reset_index(drop=True), pd.DataFrame(extra)], axis=1)
+    extra = pd.DataFrame([case.physical_columns(s, g) for s, g in
+                          zip(df["sigma"], df["gamma"] if "gamma" in df else [None] * len(df),
+                              strict=True)])
+    for col in ("dE_el", "dE"):
+        if col in df:
+            extra[f"{col}_kBT_per_nm"] = [energy_kBT_per_nm(e, case.units.radius_nm,
+                                                            case.units.kappa_kBT)
+                                          for e in df[col]]
+    return pd.concat([df.reset_index(drop=True), extra], axis=1)
 
 
 def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = None,

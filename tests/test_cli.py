@@ -98,3 +98,22 @@ def test_interrupted_sweep_writes_no_csv_and_resumes_from_cache(tmp_path):
                         report=lambda d, t, r: seen.append(r.cached))
     assert seen == [True, False]                          # the first profile came from cache
     assert math.isclose(results[0].table["sigma"].iloc[0], 1.0)
+
+
+def test_units_block_adds_physical_columns(tmp_path):
+    data = {k: v for k, v in CIRCLE.items() if k not in ("membrane", "adhesion")}
+    data["units"] = {"radius_nm": 40, "kappa_kBT": 20, "temperature_K": 298.15,
+                     "tension_mN_per_m": [0.03], "adhesion_kBT_per_nm2": [0.075]}
+    out = tmp_path / "u"
+    assert cli.main(["run", str(write_case(tmp_path, data)), "--out", str(out), "--quiet",
+                     "--workers", "1"]) == 0
+    prof = pd.read_csv(out / "profiles.csv")
+    # sigma-bar = 2 sigma a^2 / kappa2 with kappa2 = 20 kB T (model.md §10)
+    kbt = 1.380649e-23 * 298.15
+    assert prof["sigma"].iloc[0] == pytest.approx(2 * 0.03e-3 * (40e-9) ** 2 / (20 * kbt))
+    assert (prof["sigma_mN_per_m"] == 0.03).all() and (prof["temperature_K"] == 298.15).all()
+    # energies: dE_el kappa2/a = dE_el * 20 kBT / 40 nm
+    assert np.allclose(prof["dE_el_kBT_per_nm"], prof["dE_el"] * 20 / 40)
+    energy = pd.read_csv(out / "energy.csv")
+    assert energy["gamma"].iloc[0] == pytest.approx(12.0)
+    assert np.allclose(energy["gamma_kBT_per_nm2"], 0.075)
