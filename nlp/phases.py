@@ -114,14 +114,46 @@ def _lowest_curve(group: pd.DataFrame) -> _Curve | None:
         return None
     f = rows["f"].to_numpy(float)
     s = rows["gamma_eq"].to_numpy(float)
+    g = rows["dE_el"].to_numpy(float) / math.pi
     branch = rows["branch"].to_numpy(object)
+    f, g, s, branch = _with_switches(group, f, g, s, branch)
     return _Curve(
         f=np.r_[0.0, f],
-        g=np.r_[0.0, rows["dE_el"].to_numpy(float) / math.pi],
+        g=np.r_[0.0, g],
         s=np.r_[_onset(f, s), s],
         branch=np.r_[branch[:1], branch],
         complete=not full.empty,
     )
+
+
+def _with_switches(group: pd.DataFrame, f, g, s, branch):
+    """Insert, where the lowest branch changes from A to B between two rows, the point where
+    their energies cross, twice: with A's slope and with B's (a kink of g). Without it the
+    slope of A up to the crossing, which may exceed both rows' slopes, would be lost."""
+    out = [[], [], [], []]
+    for j in range(len(f)):
+        if j and branch[j] != branch[j - 1]:
+            a, b = branch[j - 1], branch[j]
+            x = _crossing(group, float(f[j - 1]), float(f[j]), a, b)
+            sa, sb = _slope_at(group, a, x), _slope_at(group, b, x)
+            ga = _value_at(group, a, x)
+            if f[j - 1] < x < f[j] and all(map(math.isfinite, (sa, sb, ga))):
+                for slope, name in ((sa, a), (sb, b)):
+                    for lst, val in zip(out, (x, ga, slope, name), strict=True):
+                        lst.append(val)
+        for lst, val in zip(out, (f[j], g[j], s[j], branch[j]), strict=True):
+            lst.append(val)
+    return (np.array(out[0], float), np.array(out[1], float), np.array(out[2], float),
+            np.array(out[3], object))
+
+
+def _value_at(group: pd.DataFrame, name: str, x: float) -> float:
+    """dE_el/pi of branch ``name`` linearly interpolated at f = x; NaN outside its rows."""
+    rows = _branch_rows(group, group["branch"].eq(name))
+    f = rows["f"].to_numpy(float)
+    if not len(f) or not f[0] <= x <= f[-1]:
+        return _NAN
+    return float(np.interp(x, f, rows["dE_el"].to_numpy(float))) / math.pi
 
 
 # ---------------------------------------------------------------- boundaries
@@ -176,12 +208,13 @@ def _reorientation(group: pd.DataFrame, c: _Curve) -> tuple[float, float]:
     return f_r, gamma_perp
 
 
-def _crossing(group: pd.DataFrame, fa: float, fb: float) -> float:
-    """f in [fa, fb] where dE_el(parallel) - dE_el(perpendicular) changes from <= 0 to > 0,
-    linear between the f values where both branches have converged rows (exact match of f);
+def _crossing(group: pd.DataFrame, fa: float, fb: float, first: str = "parallel",
+              second: str = "perpendicular") -> float:
+    """f in [fa, fb] where dE_el(first) - dE_el(second) changes from <= 0 to > 0, linear
+    between the f values where both branches have converged rows (exact match of f);
     (fa + fb)/2 if they have no such pair there."""
-    par = _branch_rows(group, group["branch"].eq("parallel"))
-    perp = _branch_rows(group, group["branch"].eq("perpendicular"))
+    par = _branch_rows(group, group["branch"].eq(first))
+    perp = _branch_rows(group, group["branch"].eq(second))
     both = par.merge(perp, on="f", suffixes=("_par", "_perp"))
     both = both[(both["f"] >= fa) & (both["f"] <= fb)]
     x = both["f"].to_numpy(float)

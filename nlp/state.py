@@ -409,9 +409,13 @@ def _params(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f
     return p
 
 
-def _fit_amplitudes(reg: SineRegion, psi_nodes: np.ndarray, psi0: float, psil: float):
-    resid = psi_nodes - (psi0 + (psil - psi0) * reg.tau)
-    return np.linalg.lstsq(reg.basis, resid, rcond=None)[0]
+def _fit_amplitudes(reg: SineRegion, psi, psi0: float, psil: float) -> np.ndarray:
+    """Sine amplitudes of psi(tau) - (linear part), by least squares on 4N uniform points (on
+    the N + 16 Gauss nodes the fit is ill-conditioned at large N: amplitudes ~1e4 at N = 80)."""
+    tau = np.linspace(0.0, 1.0, 4 * reg.modes + 2)[1:-1]
+    basis = np.sin(np.pi * np.outer(tau, np.arange(1, reg.modes + 1)))
+    resid = psi(tau) - (psi0 + (psil - psi0) * tau)
+    return np.linalg.lstsq(basis, resid, rcond=None)[0]
 
 
 def _tail_angle(beta0: float, sigma: float, t: np.ndarray) -> np.ndarray:
@@ -431,19 +435,18 @@ def _cold_guess(prob: Problem, shape: FreeShape, sigma: float, f: float, s_c: fl
     aR = theta + float(shape.tangent(np.array([s0 + l3]))[0])
     if prob.kind == "elastic":
         x[lay["alpha_L"]], x[lay["alpha_R"]] = aL, aR
-        x[lay["a3"]] = _fit_amplitudes(reg, theta + shape.tangent(s0 + l3 * reg.tau), aL, aR)
-        x[lay["a1"]] = _fit_amplitudes(reg, theta + shape.tangent(s0 + l3 + l1 * reg.tau),
+        x[lay["a3"]] = _fit_amplitudes(reg, lambda t: theta + shape.tangent(s0 + l3 * t),
+                                       aL, aR)
+        x[lay["a1"]] = _fit_amplitudes(reg, lambda t: theta + shape.tangent(s0 + l3 + l1 * t),
                                        aR, aL + TWO_PI)
     else:
         x[lay["theta"]], x[lay["s0"]] = theta, s0
     length = num.outer_length if num.outer == "tail" else num.projection
-    t = length * reg.tau
-    psiL = _tail_angle(aL, sigma, length - t)
-    psiR = _tail_angle(aR, sigma, t)
     bL = float(_tail_angle(aL, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
     bR = float(_tail_angle(aR, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
-    x[lay["mL"]] = _fit_amplitudes(reg, psiL, bL, aL)
-    x[lay["mR"]] = _fit_amplitudes(reg, psiR, aR, bR)
+    x[lay["mL"]] = _fit_amplitudes(reg, lambda t: _tail_angle(aL, sigma, length * (1 - t)),
+                                   bL, aL)
+    x[lay["mR"]] = _fit_amplitudes(reg, lambda t: _tail_angle(aR, sigma, length * t), aR, bR)
     x[lay["beta_L"]], x[lay["beta_R"]] = bL, bR
     x[lay["len_L"]] = x[lay["len_R"]] = length
     return x
@@ -666,23 +669,27 @@ def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
         return None
     particle, num = state.particle, state.numerics
     kind, area = _kind(particle)
-    contact = bool(state.assignment)
-    prob = problem(kind, area, False, num, contact)
-    grad, jac, hess = _curvature_functions(kind, area, num, contact)
-    active = np.ones(prob.n_g, dtype=bool)
-    assignment = {}
-    if contact:
+    shape, w = shape_of(particle), state.x_full
+    assignment, binding = {}, np.zeros(0, dtype=bool)
+    if state.assignment:
         left = state.assignment["L"]
         right = np.full_like(left, -1)
         right[::-1] = np.where(left >= 0, len(left) - 1 - left, -1)   # mirror image
         assignment = {"L": left, "R": right}
-    p = _params(prob, particle, shape_of(particle), state.sigma, state.f,
-                state.contact_center or 0.0, assignment)
-    w = state.x_full
-    if contact:   # binding rows: assigned and touching (gap below 1e-7)
+        prob = problem(kind, area, False, num, True)
+        p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
+                    assignment)
         gap = np.array(prob.constraints(w, p)).ravel()[prob.g_contact]
         assigned = np.concatenate([assignment["L"] >= 0, assignment["R"] >= 0])
-        active[prob.g_contact] = assigned & (gap < 1e-7)
+        binding = assigned & (gap < 1e-7)       # assigned and touching
+    contact = bool(binding.any())               # else the plain problem's (cheaper) Hessian
+    prob = problem(kind, area, False, num, contact)
+    grad, jac, hess = _curvature_functions(kind, area, num, contact)
+    p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
+                assignment if contact else {})
+    active = np.ones(prob.n_g, dtype=bool)
+    if contact:
+        active[prob.g_contact] = binding
     j = np.array(jac(w, p)).reshape(prob.n_g, prob.n_w)[active]
     lam = np.zeros(prob.n_g)
     if active.any():
