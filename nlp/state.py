@@ -21,10 +21,11 @@ start on its frozen contour. Parameters (never rebuilt): f, v, k, sigma, the con
 symmetric rigid state, the rigid shape's harmonics, and the non-penetration assignment.
 
 Non-penetration (the ``contact`` variant, used when a solve without it lets the membrane cross
-the particle): each outer-membrane node i gets the inequality (p_i - q_j) . n_j >= 0, with q_j, n_j
-the position and outward normal of its nearest free-particle node j. The assignment j(i) is a
-parameter (a one-hot matrix) updated between re-solves until it no longer changes; rows of nodes
-far from the particle, or within ``EDGE_GAP`` of a contact edge, are switched off by their bounds.
+the particle): ``SLOTS`` rows per side, each the inequality (p_i - q_j) . n_j >= 0 for an
+outer-membrane node i and its nearest free-particle node j (q_j, n_j: position and outward
+normal). The pairs (i, j) are parameters (one-hot rows), given to the membrane nodes closest to
+(or inside) the particle and updated between re-solves until the binding pairs no longer change;
+unused slots are switched off by their bounds. Measured: 1-2 rows bind per side.
 
 Symmetric branches are solved by their own half-size NLP (mirror-symmetric variables only); in it
 the vertical closure is identically satisfied and is dropped, which keeps the constraint Jacobian
@@ -52,6 +53,8 @@ from .validation import check_modes, check_tension, check_wrapping_degree
 TWO_PI = 2.0 * math.pi
 #: Membrane nodes farther than this from the particle (a) get no non-penetration row.
 CONTACT_REACH = 0.3
+#: Non-penetration rows per side (the closest membrane nodes get them).
+SLOTS = 8
 #: Harmonics of a rigid shape's tangent angle Psi(s) = s + sum b_m sin(2 m s).
 SHAPE_MODES = 40
 #: Membrane nodes closer than this (arclength, a) to the contact edge are not tested for contact.
@@ -125,7 +128,7 @@ class Problem:
     layout: dict[str, slice]
     n_w: int
     n_g: int
-    g_contact: slice          # rows of the non-penetration constraints (L nodes, then R)
+    g_contact: slice          # rows of the non-penetration constraints (L slots, then R)
     contact: bool
     n_p: int
     region: SineRegion = field(repr=False)
@@ -135,7 +138,8 @@ class Problem:
 def _param_layout(n_nodes: int, contact: bool) -> dict[str, slice]:
     names = [("f", 1), ("v", 1), ("k", 1), ("sigma", 1), ("s_c", 1), ("shape", SHAPE_MODES)]
     if contact:
-        names += [("W_L", n_nodes * n_nodes), ("W_R", n_nodes * n_nodes)]
+        for side in "LR":
+            names += [(f"M_{side}", SLOTS * n_nodes), (f"P_{side}", SLOTS * n_nodes)]
     out, i = {}, 0
     for name, size in names:
         out[name] = slice(i, i + size)
@@ -297,9 +301,11 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
     if contact:
         sides = [("L", xL, zL), ("R", xR, zR)] if not symmetric else [("L", xL, zL)]
         for side, mx, mz in sides:
-            sel = ca.reshape(p[play[f"W_{side}"]], q, q)   # row i: one-hot particle node of i
-            qx, qz, qpsi = (ca.mtimes(sel, a) for a in (part_x, part_z, part_psi))
-            g_contact.append((mx - qx) * ca.sin(qpsi) - (mz - qz) * ca.cos(qpsi))
+            sel_m = ca.reshape(p[play[f"M_{side}"]], SLOTS, q)   # row k: one-hot membrane node
+            sel_p = ca.reshape(p[play[f"P_{side}"]], SLOTS, q)   # row k: one-hot particle node
+            px, pz = ca.mtimes(sel_m, mx), ca.mtimes(sel_m, mz)
+            qx, qz, qpsi = (ca.mtimes(sel_p, a) for a in (part_x, part_z, part_psi))
+            g_contact.append((px - qx) * ca.sin(qpsi) - (pz - qz) * ca.cos(qpsi))
     g = ca.vertcat(*g_eq, *g_contact)
     n_eq = len(g_eq)
     nlp = {"x": w, "p": p, "f": energy, "g": g}
@@ -401,11 +407,13 @@ def _params(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f
     b[: len(shape.coeffs)] = shape.coeffs[:SHAPE_MODES]
     p[play["shape"]] = b
     if prob.contact:
-        for side, nearest in assignment.items():
-            sel = np.zeros((q, q))
-            rows = np.flatnonzero(nearest >= 0)
-            sel[rows, nearest[rows]] = 1.0
-            p[play[f"W_{side}"]] = sel.ravel(order="F")
+        for side, pairs in assignment.items():
+            sel_m, sel_p = np.zeros((SLOTS, q)), np.zeros((SLOTS, q))
+            for k, (i_m, i_p) in enumerate(pairs):
+                if i_m >= 0:
+                    sel_m[k, i_m] = sel_p[k, i_p] = 1.0
+            p[play[f"M_{side}"]] = sel_m.ravel(order="F")
+            p[play[f"P_{side}"]] = sel_p.ravel(order="F")
     return p
 
 
@@ -536,7 +544,7 @@ def _solve(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f:
     lbg, ubg = np.zeros(prob.n_g), np.zeros(prob.n_g)
     if prob.contact:
         ubg[prob.g_contact] = np.inf
-        active = np.concatenate([assignment[side] >= 0 for side in _sides(prob)])
+        active = np.concatenate([assignment[side][:, 0] >= 0 for side in _sides(prob)])
         lbg[prob.g_contact] = np.where(active, 0.0, -np.inf)
     args = dict(x0=prob.reduce @ x_full, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     if lam_g is not None and len(lam_g) == prob.n_g:
@@ -583,13 +591,17 @@ def _contact_tolerance(prob: Problem, x_full: np.ndarray) -> float:
 
 
 def _binding_unchanged(prob: Problem, state: State, old: dict, new: dict) -> bool:
-    """True if every binding non-penetration row keeps its particle node (rows that do not bind
-    may change their nearest node without changing the solution)."""
-    lam = state.lam_g[prob.g_contact]
-    binding = np.abs(lam) > 1e-12
-    old_all = np.concatenate([old[side] for side in _sides(prob)])
-    new_all = np.concatenate([new[side] for side in _sides(prob)])
-    return bool(np.array_equal(old_all[binding], new_all[binding]))
+    """True if every binding non-penetration pair (touching: gap below 1e-7) is kept by the new
+    assignment (pairs that do not bind may change without changing the solution)."""
+    p = _params(prob, state.particle, shape_of(state.particle), state.sigma, state.f,
+                state.contact_center or 0.0, old)
+    gap = np.array(prob.constraints(prob.reduce @ state.x_full, p)).ravel()[prob.g_contact]
+    rows = np.concatenate([old[side] for side in _sides(prob)])
+    sides = np.repeat(list(_sides(prob)), SLOTS)
+    kept = {(side, tuple(pair)) for side in _sides(prob) for pair in new[side] if pair[0] >= 0}
+    return all((side, tuple(pair)) in kept
+               for side, pair, g in zip(sides, rows, gap, strict=True)
+               if pair[0] >= 0 and g < 1e-7)
 
 
 def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,
@@ -623,9 +635,9 @@ def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f
 
 
 def _assign(prob: Problem, state: State) -> dict:
-    """Nearest free-particle node of every outer-membrane node that is near the particle
-    (within ``CONTACT_REACH``, or inside it) and not within ``EDGE_GAP`` of a contact edge;
-    -1 for the others."""
+    """Non-penetration pairs per side, an (SLOTS, 2) array of (membrane node, nearest
+    free-particle node), -1 for unused slots: the membrane nodes closest to the particle (inside
+    it first), within ``CONTACT_REACH`` and not within ``EDGE_GAP`` of a contact edge."""
     mem_l, mem_r, part = state.membrane_parts["nodes"]
     tau = prob.region.tau
     lay = prob.layout
@@ -636,10 +648,14 @@ def _assign(prob: Problem, state: State) -> dict:
             continue
         d2 = ((nodes[:, None, :] - part[None, :, :]) ** 2).sum(axis=2)
         nearest = np.argmin(d2, axis=1)
-        near = np.sqrt(d2[np.arange(len(nodes)), nearest]) < CONTACT_REACH
-        inside = geometry.depth_inside(nodes, state.particle_xy) > 0
-        keep = (near | inside) & (dist >= EDGE_GAP)
-        out[side] = np.where(keep, nearest, -1)
+        signed = np.sqrt(d2[np.arange(len(nodes)), nearest])
+        signed[geometry.depth_inside(nodes, state.particle_xy) > 0] *= -1.0
+        candidates = np.flatnonzero((signed < CONTACT_REACH) & (dist >= EDGE_GAP))
+        chosen = np.sort(candidates[np.argsort(signed[candidates], kind="stable")[:SLOTS]])
+        pairs = np.full((SLOTS, 2), -1, dtype=int)
+        pairs[: len(chosen), 0] = chosen
+        pairs[: len(chosen), 1] = nearest[chosen]
+        out[side] = pairs
     return out
 
 
@@ -673,14 +689,14 @@ def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     assignment, binding = {}, np.zeros(0, dtype=bool)
     if state.assignment:
         left = state.assignment["L"]
-        right = np.full_like(left, -1)
-        right[::-1] = np.where(left >= 0, len(left) - 1 - left, -1)   # mirror image
+        q = num.nodes
+        right = np.where(left >= 0, q - 1 - left, -1)           # mirror image: tau -> 1 - tau
         assignment = {"L": left, "R": right}
         prob = problem(kind, area, False, num, True)
         p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
                     assignment)
         gap = np.array(prob.constraints(w, p)).ravel()[prob.g_contact]
-        assigned = np.concatenate([assignment["L"] >= 0, assignment["R"] >= 0])
+        assigned = np.concatenate([assignment["L"][:, 0] >= 0, assignment["R"][:, 0] >= 0])
         binding = assigned & (gap < 1e-7)       # assigned and touching
     contact = bool(binding.any())               # else the plain problem's (cheaper) Hessian
     prob = problem(kind, area, False, num, contact)
