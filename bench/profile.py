@@ -1,0 +1,266 @@
+"""Profile benchmark: whole energy profiles dE_el(f) with all branches, to full wrapping.
+
+An elastic profile (v = 0.8, k = 1, sigma-bar = 1) and a rigid one (v = 0.8, k = inf,
+sigma-bar = 1), f_step = 0.01, branches="auto", at modes = 20, 40 (3 runs each, medians) and 80
+(1 run). Each run starts with empty solver caches, so it includes building its NLPs (symmetric,
+full and, where the membrane touches the particle, the non-penetration variants).
+
+Counts come from wrapping two private functions for the duration of a run (nothing in nlp/ is
+changed): ``nlp.continuation.solve_state`` (states attempted by the continuation) and
+``nlp.state._solve`` (Ipopt solves; a state with non-penetration rows may need several).
+Writes the section "Profiles" of bench/README.md.
+
+Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/profile.py [--modes 20 40 80] [--repeats 3]
+[--no-readme]``; modes 80 takes about a minute per profile.
+"""
+
+from __future__ import annotations
+
+# isort: off
+import _common as C  # first: pins BLAS/OpenMP threads to 1 before numpy/casadi load
+# isort: on
+
+import argparse
+import math
+import time
+import warnings
+
+import nlp
+from nlp import continuation as ncont
+from nlp import state as nstate
+
+CASES = {"elastic": nlp.Particle(0.8, 1.0), "rigid": nlp.Particle(0.8, math.inf)}
+F_STEP = 0.01
+#: Further functions timed when the installed nlp has them (called outside nlp.state._solve):
+#: the continuation's full-wrapping test and the second-order test of symmetric states.
+TIMED = {"touch": (ncont, "_touching"), "stability": (ncont, "symmetric_state_unstable")}
+
+
+def run_profile(particle: nlp.Particle, modes: int) -> dict:
+    """One profile from empty caches, with its counters and a time breakdown."""
+    count = {"calls": 0, "failed": 0, "builds": 0, "t_build": 0.0}
+    for kind in ("free", "contact"):       # Ipopt solves without / with non-penetration rows
+        count.update({f"n_{kind}": 0, f"it_{kind}": 0, f"t_{kind}": 0.0, f"dec_{kind}": 0.0,
+                      f"hess_{kind}": 0.0})
+    orig = {"solve": nstate._solve, "decode": nstate._decode, "problem": nstate.problem,
+            "solve_state": ncont.solve_state}
+    current = {"kind": "free"}
+
+    def solve(prob, *args, **kw):
+        kind = "contact" if prob.contact else "free"
+        current["kind"] = kind
+        t0 = time.perf_counter()
+        st = orig["solve"](prob, *args, **kw)
+        count[f"t_{kind}"] += time.perf_counter() - t0
+        count[f"n_{kind}"] += 1
+        count[f"it_{kind}"] += st.iterations
+        try:
+            count[f"hess_{kind}"] += prob.solver.stats()["t_wall_nlp_hess_l"]
+        except (RuntimeError, KeyError):
+            pass
+        return st
+
+    def decode(*args, **kw):
+        t0 = time.perf_counter()
+        st = orig["decode"](*args, **kw)
+        count[f"dec_{current['kind']}"] += time.perf_counter() - t0
+        return st
+
+    def solve_state(*args, **kw):
+        st = orig["solve_state"](*args, **kw)
+        count["calls"] += 1
+        count["failed"] += int(not st.converged)
+        return st
+
+    def problem(*args, **kw):
+        misses = orig["problem"].cache_info().misses
+        t0 = time.perf_counter()
+        prob = orig["problem"](*args, **kw)
+        if orig["problem"].cache_info().misses > misses:
+            count["builds"] += 1
+            count["t_build"] += time.perf_counter() - t0
+        return prob
+
+    def timer(key: str, fn):
+        def wrapped(*args, **kw):
+            t0, built = time.perf_counter(), count["t_build"]
+            out = fn(*args, **kw)
+            count[f"n_{key}"] += 1      # NLP builds inside are counted under builds only
+            count[f"t_{key}"] += time.perf_counter() - t0 - (count["t_build"] - built)
+            return out
+        return wrapped
+
+    hooks = {key: (mod, attr) for key, (mod, attr) in TIMED.items() if hasattr(mod, attr)}
+    for key in hooks:
+        count.update({f"n_{key}": 0, f"t_{key}": 0.0})
+    saved = {key: getattr(mod, attr) for key, (mod, attr) in hooks.items()}
+
+    def install(fns: dict, timed: dict) -> None:
+        nstate._solve, nstate._decode, nstate.problem = fns["solve"], fns["decode"], fns["problem"]
+        ncont.solve_state = fns["solve_state"]
+        for key, (mod, attr) in hooks.items():
+            setattr(mod, attr, timed[key])
+
+    orig["problem"].cache_clear()
+    install({"solve": solve, "decode": decode, "problem": problem, "solve_state": solve_state},
+            {key: timer(key, fn) for key, fn in saved.items()})
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            t0 = time.perf_counter()
+            prof = ncont.energy_profile(particle, C.SIGMA, f_step=F_STEP,
+                                        numerics=nlp.Numerics(modes=modes))
+            wall = time.perf_counter() - t0
+    finally:
+        install(orig, saved)
+    table = prof.table
+    return {"wall": wall, "rows": len(table),
+            "per_branch": table.groupby("branch").size().to_dict(),
+            "solve_s_median": float(table["solve_s"].median()),
+            "solve_s_sum": float(table["solve_s"].sum()),
+            "f_full": prof.f_full, "stops": prof.stops, "warnings": [str(w.message)
+                                                                      for w in caught],
+            "ipopt": count["n_free"] + count["n_contact"], "contact": count["n_contact"],
+            "iters": count["it_free"] + count["it_contact"],
+            "t_solve": count["t_free"] + count["t_contact"], "hooks": list(hooks), **count}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--modes", type=int, nargs="*", default=list(C.MODES))
+    ap.add_argument("--repeats", type=int, default=3, help="runs at modes < 80")
+    ap.add_argument("--no-readme", action="store_true")
+    args = ap.parse_args()
+    info = C.machine()
+    results = []
+    for modes in args.modes:
+        for name, particle in CASES.items():
+            runs = [run_profile(particle, modes) for _ in range(args.repeats if modes < 80
+                                                                else 1)]
+            walls = [x["wall"] for x in runs]
+            # report the median run itself, so counts and time breakdown add up to its wall
+            r = dict(sorted(runs, key=lambda x: x["wall"])[(len(runs) - 1) // 2])
+            r.update(case=name, modes=modes, n_runs=len(runs), walls=walls)
+            results.append(r)
+            print(f"{name:7s} modes {modes:3d}: {r['wall']:.1f} s (runs: "
+                  f"{', '.join(f'{w:.1f}' for w in r['walls'])}), {r['rows']} rows, "
+                  f"{r['calls']} solve_state, {r['ipopt']} Ipopt solves "
+                  f"({r['contact']} with contact rows), f_full {r['f_full']}", flush=True)
+    main_rows = [[r["case"], r["modes"], f"{r['wall']:.1f}", r["n_runs"], r["rows"],
+                  r["calls"], r["failed"], f"{r['ipopt']} ({r['contact']})", r["iters"],
+                  C.ms(r["solve_s_median"]), f"{r['solve_s_sum']:.1f}", f"{r['t_solve']:.1f}",
+                  f"{r['t_build']:.1f} ({r['builds']})"] for r in results]
+    main_table = C.md_table(
+        ["profile", "modes", "wall s", "runs", "rows", "solve_state calls", "not converged",
+         "Ipopt solves (contact)", "Ipopt it", "median solve_s ms", "sum solve_s (rows) s",
+         "in _solve s", "build s (NLPs)"], main_rows)
+    branch_rows = []
+    for r in results:
+        for b, why in r["stops"].items():
+            val = r["f_full"].get(b, math.nan)
+            branch_rows.append([r["case"], r["modes"], b, r["per_branch"].get(b, 0),
+                                f"{val:.5f}" if math.isfinite(val) else "–", why])
+    branches = C.md_table(["profile", "modes", "branch", "rows", "f_full", "end"], branch_rows)
+    split_rows = []
+    for r in results:
+        ip = {k: r[f"t_{k}"] - r[f"dec_{k}"] for k in ("free", "contact")}
+        extra = sum(r.get(f"t_{key}", 0.0) for key in TIMED)
+        rest = r["wall"] - r["t_solve"] - r["t_build"] - extra
+        split_rows.append([r["case"], r["modes"], f"{r['wall']:.1f}",
+                           f"{ip['free']:.1f} ({r['n_free']} / {r['it_free']})",
+                           f"{ip['contact']:.1f} ({r['n_contact']} / {r['it_contact']})",
+                           C.ms(r["t_contact"] / max(r["n_contact"], 1), 1),
+                           C.ms(r["t_free"] / max(r["n_free"], 1), 1),
+                           f"{r['hess_free'] / max(ip['free'], 1e-12):.0%} / "
+                           f"{r['hess_contact'] / max(ip['contact'], 1e-12):.0%}",
+                           f"{r['dec_free'] + r['dec_contact']:.1f}",
+                           *[f"{r[f't_{key}']:.1f} ({r[f'n_{key}']})" if key in r["hooks"]
+                             else "n/a" for key in TIMED],
+                           f"{r['t_build']:.1f}", f"{rest:.1f}"])
+    split = C.md_table(["profile", "modes", "wall s", "Ipopt, plain NLP s (solves / it)",
+                        "Ipopt, contact NLP s (solves / it)", "ms per contact solve",
+                        "ms per plain solve", "hess_l share plain / contact", "decode s",
+                        "_touching s (calls)", "stability test s (calls)", "builds s",
+                        "rest s"], split_rows)
+    growth_rows = []
+    base = {r["case"]: r for r in results if r["modes"] == min(args.modes)}
+    for r in results:
+        b = base[r["case"]]
+        growth_rows.append([r["case"], r["modes"], f"{r['wall']:.1f}",
+                            f"{r['wall'] / b['wall']:.1f}", C.ms(r["solve_s_median"]),
+                            f"{r['solve_s_median'] / b['solve_s_median']:.1f}",
+                            C.ms(r["t_solve"] / max(r["iters"], 1), 2),
+                            f"{r['t_solve'] / r['wall']:.0%}"])
+    growth = C.md_table(["profile", "modes", "wall s", f"× modes {min(args.modes)}",
+                         "median solve_s ms", f"× modes {min(args.modes)}",
+                         "ms per Ipopt iteration", "share of wall in _solve"], growth_rows)
+    print()
+    print(main_table)
+    print()
+    print(growth)
+    print()
+    print(split)
+    print()
+    print(branches)
+    warned = sorted({f"- {r['case']}, modes {r['modes']}: {w}" for r in results
+                     for w in r["warnings"]})
+    warned_md = "\n".join(warned) if warned else "none."
+    walls_md = "; ".join(f"{r['case']} {r['modes']}: " + ", ".join(f"{w:.1f}" for w in r["walls"])
+                         for r in results)
+    print("warnings:", warned_md)
+    text = f"""
+Measured by `bench/profile.py`: `nlp.continuation.energy_profile(particle, σ̄ = 1,
+f_step = {F_STEP}, numerics=Numerics(modes=...))`, all branches (`branches="auto"`), to full
+wrapping; elastic = v = 0.8, k = 1; rigid = v = 0.8, k = ∞. Each run starts from empty solver
+caches (so it includes the NLP builds); each line is the median run (by wall time) of "runs"
+(the walls of all runs are listed below the tables).
+
+{C.machine_md(info)}
+
+{main_table}
+
+- **rows**: rows of `Profile.table` (grid states of every branch plus one full-wrapping row per
+  branch that reaches it; per branch below).
+- **solve_state calls**: every state the continuation attempted (grid points, adaptive
+  sub-steps, asymmetric seeds, the bisection for full wrapping); **not converged**: of these,
+  the failed ones (step halved). **Ipopt solves**: calls of `nlp.state._solve`; in parentheses
+  those with the non-penetration rows (`contact=True`, re-solved until the node assignment
+  settles). **Ipopt it**: their total iterations.
+- **median solve_s**: the median `solve_s` column of the table (per accepted state, including
+  its decoding and geometric checks); **sum solve_s (rows)**: its sum; **in _solve**: the time
+  of all Ipopt solves incl. decoding (rejected, seed and bisection states too); **build**: the
+  time spent building NLPs (number built).
+
+Where the time of a profile goes (wall-clock seconds of the whole run; solves / Ipopt
+iterations in parentheses). "Ipopt" = `nlp.state._solve` minus its `_decode` (so it includes
+building the parameter vector and bounds); "contact NLP" = the variant with the
+non-penetration rows, "plain" = without; "ms per ... solve" includes decoding; **hess_l
+share** = Ipopt's Lagrangian-Hessian evaluations (`solver.stats()["t_wall_nlp_hess_l"]`) as a
+share of the Ipopt time;
+**decode** = `nlp.state._decode` (geometry assembly and the membrane-crossing check);
+**_touching** = the continuation's "membranes touch" test for full wrapping; **stability
+test** = `symmetric_state_unstable` (the second-order test of a symmetric state against the
+full NLP's Hessian, incl. building its CasADi functions once; "n/a" if the installed nlp has
+none); **rest** = wall minus all of these (guesses, predictor, tables, shapes):
+
+{split}
+
+How the cost grows with modes:
+
+{growth}
+
+Branches: rows, f_full (`Profile.f_full`; – = the branch does not reach full wrapping) and why
+it ended (`Profile.stops`):
+
+{branches}
+
+Wall times of all runs (s): {walls_md}
+
+Warnings issued by `energy_profile`: {warned_md}
+"""
+    if not args.no_readme:
+        C.update_readme("profile", text)
+
+
+if __name__ == "__main__":
+    main()
