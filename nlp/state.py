@@ -573,7 +573,7 @@ def _solve_contact(prob: Problem, particle: Particle, shape: FreeShape, sigma: f
     for _round in range(4):
         state = _solve(prob, particle, shape, sigma, f, s_c, x_full, lam_g, assignment)
         iterations += state.iterations
-        new = _assign(prob, state)
+        new = _assign(prob, state, keep=assignment)
         if not state.crossing and _binding_unchanged(prob, state, assignment, new):
             break
         assignment, x_full, lam_g = new, state.x_full, state.lam_g
@@ -591,17 +591,11 @@ def _contact_tolerance(prob: Problem, x_full: np.ndarray) -> float:
 
 
 def _binding_unchanged(prob: Problem, state: State, old: dict, new: dict) -> bool:
-    """True if every binding non-penetration pair (touching: gap below 1e-7) is kept by the new
-    assignment (pairs that do not bind may change without changing the solution)."""
-    p = _params(prob, state.particle, shape_of(state.particle), state.sigma, state.f,
-                state.contact_center or 0.0, old)
-    gap = np.array(prob.constraints(prob.reduce @ state.x_full, p)).ravel()[prob.g_contact]
-    rows = np.concatenate([old[side] for side in _sides(prob)])
-    sides = np.repeat(list(_sides(prob)), SLOTS)
-    kept = {(side, tuple(pair)) for side in _sides(prob) for pair in new[side] if pair[0] >= 0}
-    return all((side, tuple(pair)) in kept
-               for side, pair, g in zip(sides, rows, gap, strict=True)
-               if pair[0] >= 0 and g < 1e-7)
+    """True if every binding non-penetration pair of ``old`` is kept in ``new`` (pairs that do
+    not bind may change without changing the solution)."""
+    binding = _binding_pairs(prob, state, old)
+    return all(pair in {tuple(r) for r in new[side]} for side in binding
+               for pair in binding[side])
 
 
 def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,
@@ -634,13 +628,15 @@ def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f
     )
 
 
-def _assign(prob: Problem, state: State) -> dict:
+def _assign(prob: Problem, state: State, keep: dict | None = None) -> dict:
     """Non-penetration pairs per side, an (SLOTS, 2) array of (membrane node, nearest
-    free-particle node), -1 for unused slots: the membrane nodes closest to the particle (inside
-    it first), within ``CONTACT_REACH`` and not within ``EDGE_GAP`` of a contact edge."""
+    free-particle node), -1 for unused slots. First the pairs of ``keep`` that bind (touching),
+    then the membrane nodes inside the particle (deepest first), then the closest ones; all
+    within ``CONTACT_REACH`` and not within ``EDGE_GAP`` of a contact edge."""
     mem_l, mem_r, part = state.membrane_parts["nodes"]
     tau = prob.region.tau
     lay = prob.layout
+    kept = _binding_pairs(prob, state, keep) if keep else {}
     out = {}
     for side, nodes, dist in (("L", mem_l, state.x_full[lay["len_L"]][0] * (1.0 - tau)),
                               ("R", mem_r, state.x_full[lay["len_R"]][0] * tau)):
@@ -650,12 +646,30 @@ def _assign(prob: Problem, state: State) -> dict:
         nearest = np.argmin(d2, axis=1)
         signed = np.sqrt(d2[np.arange(len(nodes)), nearest])
         signed[geometry.depth_inside(nodes, state.particle_xy) > 0] *= -1.0
-        candidates = np.flatnonzero((signed < CONTACT_REACH) & (dist >= EDGE_GAP))
-        chosen = np.sort(candidates[np.argsort(signed[candidates], kind="stable")[:SLOTS]])
+        first = [pair for pair in kept.get(side, [])]
+        taken = {i for i, _ in first}
+        candidates = [i for i in np.flatnonzero((signed < CONTACT_REACH) & (dist >= EDGE_GAP))
+                      if i not in taken]
+        candidates.sort(key=lambda i: signed[i])
         pairs = np.full((SLOTS, 2), -1, dtype=int)
-        pairs[: len(chosen), 0] = chosen
-        pairs[: len(chosen), 1] = nearest[chosen]
+        chosen = first + [(i, int(nearest[i])) for i in candidates]
+        for k, (i_m, i_p) in enumerate(chosen[:SLOTS]):
+            pairs[k] = (i_m, i_p)
         out[side] = pairs
+    return out
+
+
+def _binding_pairs(prob: Problem, state: State, assignment: dict) -> dict:
+    """The pairs of ``assignment`` whose rows bind (gap below 1e-7) at ``state``, per side."""
+    p = _params(prob, state.particle, shape_of(state.particle), state.sigma, state.f,
+                state.contact_center or 0.0, assignment)
+    gap = np.array(prob.constraints(prob.reduce @ state.x_full, p)).ravel()[prob.g_contact]
+    out = {}
+    for n, side in enumerate(_sides(prob)):
+        rows = assignment[side]
+        g = gap[n * SLOTS:(n + 1) * SLOTS]
+        out[side] = [(int(a), int(b)) for (a, b), gk in zip(rows, g, strict=True)
+                     if a >= 0 and gk < 1e-7]
     return out
 
 

@@ -95,3 +95,18 @@ def test_stiff_elastic_profiles_approach_rigid_like_one_over_k():
         common = common[common < 0.75]
         gaps.append(float((rigid[common] - el[common]).abs().max()))
     assert 5.0 < gaps[0] / gaps[1] < 15.0 and gaps[1] < 0.05
+
+
+@pytest.mark.parametrize("v", [0.95, 0.8])
+def test_onset_of_wrapping_is_curvature_squared_at_first_contact(v):
+    """A rigid particle first touching at a point of curvature kappa: Delta E_el ~ (1/2)
+    kappa^2 2 pi f, so the onset adhesion g'(0+) = kappa^2 (the circle: 1)."""
+    import numpy as np
+
+    from nlp import free_shape
+
+    kappa = free_shape(v).curvature(np.array([np.pi / 2]))[0]     # middle of the flat side
+    prof = energy_profile(Particle(v, RIGID), 1.0, f_start=0.004, f_step=0.02, numerics=FAST,
+                          branches="symmetric")
+    assert boundaries(prof.table).iloc[0]["gamma_pw_onset"] == pytest.approx(kappa**2,
+                                                                             abs=0.01)
