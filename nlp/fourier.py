@@ -50,27 +50,43 @@ def integration_matrix(n: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SineRegion:
-    """Discretisation of one region: ``modes`` sine amplitudes, ``nodes`` Gauss-Legendre nodes.
+    """Discretisation of one region: ``modes`` sine amplitudes and composite Gauss-Legendre
+    quadrature, ``panel_nodes`` nodes on each of ``ceil(nodes / panel_nodes)`` equal panels.
 
-    Attributes: ``tau`` (nodes on [0, 1]), ``weights`` (sum 1), ``basis`` (nodes x modes,
-    ``sin(pi j tau_q)``), ``cumulative`` (nodes x nodes, see :func:`integration_matrix`).
+    Attributes: ``tau`` (nodes on [0, 1], panel by panel), ``weights`` (sum 1), ``basis``
+    (nodes x modes, ``sin(pi j tau_q)``), ``cumulative`` (nodes x nodes: integral from 0 to
+    each node; block lower-triangular, applied by :meth:`cumulate` in O(nodes x panel_nodes)).
     """
 
     modes: int
     nodes: int
+    panel_nodes: int = 8
     tau: np.ndarray = field(init=False, repr=False)
     weights: np.ndarray = field(init=False, repr=False)
     basis: np.ndarray = field(init=False, repr=False)
     cumulative: np.ndarray = field(init=False, repr=False)
     j2: np.ndarray = field(init=False, repr=False)
+    panels: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        tau, w = gauss_legendre(self.nodes)
+        m = min(self.panel_nodes, self.nodes)
+        panels = -(-self.nodes // m)
+        tm, wm = gauss_legendre(m)
+        cm = integration_matrix(m)
+        tau = ((np.arange(panels)[:, None] + tm[None, :]) / panels).ravel()
+        w = np.tile(wm, panels) / panels
+        cum = np.zeros((panels * m, panels * m))
+        for p in range(panels):
+            rows = slice(p * m, (p + 1) * m)
+            cum[rows, rows] = cm / panels
+            cum[rows, : p * m] = np.tile(wm, p)[None, :] / panels
         j = np.arange(1, self.modes + 1)
+        object.__setattr__(self, "panels", panels)
+        object.__setattr__(self, "panel_nodes", m)
         object.__setattr__(self, "tau", tau)
         object.__setattr__(self, "weights", w)
         object.__setattr__(self, "basis", np.sin(np.pi * np.outer(tau, j)))
-        object.__setattr__(self, "cumulative", integration_matrix(self.nodes))
+        object.__setattr__(self, "cumulative", cum)
         object.__setattr__(self, "j2", (np.pi * j) ** 2 / 2.0)
 
     # The symbolic methods below take and return CasADi column vectors.
@@ -86,10 +102,20 @@ class SineRegion:
         """Integral over the region of a function sampled at the nodes."""
         return length * ca.dot(self.weights, values)
 
+    def cumulate(self, values):
+        """Integral over tau from 0 to each node (``cumulative @ values``), panel-wise: the local
+        spectral integral plus the sum of the panels before (cheap to differentiate)."""
+        m, panels = self.panel_nodes, self.panels
+        cm = integration_matrix(m) / panels
+        tm, wm = gauss_legendre(m)
+        v = ca.reshape(values, m, panels)
+        totals = ca.mtimes(wm[None, :] / panels, v)                    # 1 x panels
+        before = ca.mtimes(totals, np.triu(np.ones((panels, panels)), 1))
+        return ca.reshape(ca.mtimes(cm, v) + ca.repmat(before, m, 1), m * panels, 1)
+
     def positions(self, cos_psi, sin_psi, length):
         """(x, z) at the nodes relative to the region's start, given cos and sin of psi there."""
-        return (length * ca.mtimes(self.cumulative, cos_psi),
-                length * ca.mtimes(self.cumulative, sin_psi))
+        return length * self.cumulate(cos_psi), length * self.cumulate(sin_psi)
 
     def sample(self, psi0: float, psil: float, amps: np.ndarray, length: float,
                n: int = 200) -> tuple[np.ndarray, np.ndarray]:

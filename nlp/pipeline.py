@@ -15,7 +15,7 @@ import pandas as pd
 
 from . import phases, plots
 from .case import Case
-from .continuation import COLUMNS
+from .continuation import COLUMNS, SHAPE_COLUMNS
 from .execute import ProfileResult, run_sweep
 from .store import write_csv_atomic
 from .units import energy_kBT_per_nm
@@ -94,7 +94,9 @@ def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = N
     profiles["lowest"] = profiles["lowest"].astype(bool)
     profiles["full_wrap"] = profiles["full_wrap"].astype(bool)
     profiles["converged"] = profiles["converged"].astype(bool)
-    shapes = pd.concat([r.shapes for r in results], ignore_index=True)
+    shapes = pd.concat([r.shapes for r in results if not r.shapes.empty] or
+                       [pd.DataFrame(columns=SHAPE_COLUMNS)], ignore_index=True)
+    shapes = shapes.astype({c: float for c in ("v", "k", "sigma", "f", "x", "z")})
     csv("profiles", profiles)
     csv("shapes", shapes)
     csv("summary", _summary(results))
@@ -140,6 +142,8 @@ def _figures(case: Case, out: Path, profiles: pd.DataFrame, shapes: pd.DataFrame
 def _outlines(shapes: pd.DataFrame) -> dict[float, np.ndarray]:
     """A rigid particle's outline per v (its contour in the first shape written), centred."""
     out = {}
+    if shapes.empty:
+        return out
     rigid = shapes[np.isinf(shapes["k"]) & (shapes["part"] == "particle")]
     for v, g in rigid.groupby("v", dropna=False, sort=False):
         first = g[(g["f"] == g["f"].iloc[0]) & (g["branch"] == g["branch"].iloc[0])]
@@ -152,6 +156,8 @@ def _insets(shapes: pd.DataFrame) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """A parallel and a perpendicular configuration (v = 0.8 if present) for the orientation
     figure, from the shapes table."""
     out = []
+    if shapes.empty:
+        return out
     rigid = shapes[np.isinf(shapes["k"])]
     if rigid.empty:
         return out

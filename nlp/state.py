@@ -171,8 +171,9 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
     ``symmetric`` restricts to mirror-symmetric states; ``contact`` adds the non-penetration
     rows (module docstring).
     """
-    n, q = numerics.modes, numerics.nodes
-    reg = SineRegion(n, q)
+    n = numerics.modes
+    reg = SineRegion(n, numerics.nodes)
+    q = len(reg.tau)
     lay = _layout(kind, n)
     n_full = _size(lay)
     play = _param_layout(q, contact)
@@ -248,8 +249,11 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
         x1, z1 = reg.positions(c1, s1, l1)
         x1, z1 = x1 + x_r, z1 + z_r
         if area:
-            a_tot = 0.5 * (reg.integral(x3 * s3 - z3 * c3, l3)
-                           + reg.integral(x1 * s1 - z1 * c1, l1))
+            # A = closed integral of x dz (equal to (1/2)(x dz - z dx) on a closed curve, which
+            # the closure rows ensure): half the dense position products of the symmetric form
+            xa3 = l3 * reg.cumulate(c3)
+            xa1 = x_r + l1 * reg.cumulate(c1)
+            a_tot = reg.integral(xa3 * s3, l3) + reg.integral(xa1 * s1, l1)
             g_eq.append(a_tot - math.pi * v)
         # particle nodes facing the outer membrane: region 1
         part_x, part_z, part_psi = x1, z1, psi1
@@ -395,7 +399,7 @@ def shape_of(particle: Particle) -> FreeShape:
 
 def _params(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,
             s_c: float, assignment: dict) -> np.ndarray:
-    q = prob.numerics.nodes
+    q = len(prob.region.tau)
     play = _param_layout(q, prob.contact)
     p = np.zeros(prob.n_p)
     p[play["f"]] = f
@@ -605,7 +609,7 @@ def _decode(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f
     g = np.array(prob.constraints(w, p)).ravel()
     viol = np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
     residual = float(viol.max()) if viol.size else 0.0
-    play = _param_layout(num.nodes, prob.contact)
+    play = _param_layout(len(prob.region.tau), prob.contact)
     lam_f = float(np.array(sol["lam_p"]).ravel()[play["f"]][0])
     e0 = particle.stiffness_ratio * shape.bending if prob.kind == "elastic" else 0.0
     geo = geometry.assemble(prob, particle, shape, sigma, f, s_c, x_full)
@@ -703,7 +707,7 @@ def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     assignment, binding = {}, np.zeros(0, dtype=bool)
     if state.assignment:
         left = state.assignment["L"]
-        q = num.nodes
+        q = len(problem(kind, area, False, num, True).region.tau)
         right = np.where(left >= 0, q - 1 - left, -1)           # mirror image: tau -> 1 - tau
         assignment = {"L": left, "R": right}
         prob = problem(kind, area, False, num, True)

@@ -85,7 +85,7 @@ def test_concave_particle_has_a_gap_at_first_contact_that_closes():
     from nlp import solve_state
 
     p = Particle(0.6, 1.0)
-    gaps = [_gap(solve_state(p, 1.0, f, modes=40, symmetric=True)) for f in (0.03, 0.06, 0.15)]
+    gaps = [_gap(solve_state(p, 1.0, f, modes=80, symmetric=True)) for f in (0.03, 0.06, 0.15)]
     assert gaps[0] > 2e-4                 # a narrow gap beside the contact region, then a touch
     assert gaps[1] < 0.7 * gaps[0]        # narrowing
     assert gaps[2] < 2e-5                 # closed by f ~ 0.1 (the paper's Fig. 3)
