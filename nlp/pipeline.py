@@ -25,6 +25,19 @@ FIGURES = ("profiles", "shapes", "energy", "phase_diagram", "coexistence", "phas
            "rigid_wrapping", "orientation", "same_area")
 
 
+def _thin(shapes: pd.DataFrame, every: int = 2, decimals: int = 5) -> pd.DataFrame:
+    """The shapes table as written: every ``every``-th point of each curve (ends kept), x and z
+    rounded to ``decimals`` (1e-5 a: far below what a figure shows; keeps the CSVs small)."""
+    if shapes.empty:
+        return shapes
+    keys = ["v", "k", "sigma", "f", "branch", "part"]
+    pos = shapes.groupby(keys, dropna=False, sort=False).cumcount()
+    size = shapes.groupby(keys, dropna=False, sort=False)["x"].transform("size")
+    out = shapes[(pos % every == 0) | (pos == size - 1)].copy()
+    out[["x", "z"]] = out[["x", "z"]].round(decimals)
+    return out.reset_index(drop=True)
+
+
 def _summary(results: list[ProfileResult]) -> pd.DataFrame:
     """One row per (v, k, sigma, branch): its f range, full wrapping and why it ended."""
     rows = []
@@ -98,7 +111,7 @@ def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = N
                        [pd.DataFrame(columns=SHAPE_COLUMNS)], ignore_index=True)
     shapes = shapes.astype({c: float for c in ("v", "k", "sigma", "f", "x", "z")})
     csv("profiles", profiles)
-    csv("shapes", shapes)
+    csv("shapes", _thin(shapes))
     csv("summary", _summary(results))
     csv("symmetry", _symmetry_windows(profiles))
     bounds = phases.boundaries(profiles)
