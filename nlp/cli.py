@@ -18,6 +18,19 @@ from .case import Case, CaseError, load_case
 from .execute import ProfileResult
 
 
+def _case_arguments(parser: argparse.ArgumentParser, case_help: str) -> None:
+    """The arguments ``run`` and ``design`` share."""
+    parser.add_argument("case", type=Path, help=case_help)
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output directory (default: results/<name>/)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes (default: the case's execution.workers, else "
+                             "all cores)")
+    parser.add_argument("--fresh", action="store_true",
+                        help="recompute every profile, ignoring the cache")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="nlp",
@@ -26,31 +39,15 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a case file and write CSV tables and PNG figures",
                          description="Run a YAML case (see cases/example.yaml for every key).")
-    run.add_argument("case", type=Path, help="the YAML case file")
-    run.add_argument("--out", type=Path, default=None,
-                     help="output directory (default: results/<name>/)")
-    run.add_argument("--workers", type=int, default=None,
-                     help="worker processes (default: the case's execution.workers, else all "
-                          "cores)")
+    _case_arguments(run, "the YAML case file")
     run.add_argument("--scheduler", default=None,
                      help="run the profiles on a Dask cluster at this address (needs nlp[dask]; "
                           "default: the case's execution.scheduler, else local processes)")
-    run.add_argument("--fresh", action="store_true",
-                     help="recompute every profile, ignoring the cache")
-    run.add_argument("--quiet", action="store_true", help="no progress output")
     design = sub.add_parser(
         "design", help="phase against v and the smallest v that is fully wrapped",
         description="Bisect in the reduced area v for the smallest v at which the particle is "
                     "fully wrapped (a case with a design: block; see docs/design.md).")
-    design.add_argument("case", type=Path, help="the YAML case file (with a design: block)")
-    design.add_argument("--out", type=Path, default=None,
-                        help="output directory (default: results/<name>/)")
-    design.add_argument("--workers", type=int, default=None,
-                        help="worker processes (default: the case's execution.workers, else "
-                             "all cores)")
-    design.add_argument("--fresh", action="store_true",
-                        help="recompute every profile, ignoring the cache")
-    design.add_argument("--quiet", action="store_true", help="no progress output")
+    _case_arguments(design, "the YAML case file (with a design: block)")
     return p
 
 

@@ -116,12 +116,3 @@ class SineRegion:
     def positions(self, cos_psi, sin_psi, length):
         """(x, z) at the nodes relative to the region's start, given cos and sin of psi there."""
         return length * self.cumulate(cos_psi), length * self.cumulate(sin_psi)
-
-    def sample(self, psi0: float, psil: float, amps: np.ndarray, length: float,
-               n: int = 200) -> tuple[np.ndarray, np.ndarray]:
-        """Arclength and tangent angle on a uniform grid of ``n`` points, ends included (numpy)."""
-        tau = np.linspace(0.0, 1.0, n)
-        j = np.arange(1, self.modes + 1)
-        psi = psi0 + (psil - psi0) * tau + np.sin(np.pi * np.outer(tau, j)) @ amps
-        return tau * length, psi
-
