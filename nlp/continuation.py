@@ -12,7 +12,7 @@ centred at s = pi/2 of the free contour) or its tip (s = 0) on the membrane, and
 state: for a concave particle from first contact at one of the two lobes of its flat side
 (where it touches a flat membrane), and seeded from the flat-side state plus a small
 antisymmetric perturbation (its mirror image has the same energy, so one sign suffices) where
-that state is a saddle of the full problem (:func:`nlp.state.symmetric_state_unstable`), until
+that state is a saddle of the full problem (:func:`nlp.stability.symmetric_state_unstable`), until
 a seed falls into another symmetric state (the branch has merged into it), then continued
 forward and backward in f: backward continuation recovers a subcritical branch below the
 point where the symmetric state loses stability. Round particles (v = 1, no area
@@ -33,7 +33,8 @@ import pandas as pd
 from . import geometry
 from .free_shape import lobe_point
 from .particle import Particle
-from .state import Numerics, State, shape_of, solve_state, symmetric_state_unstable
+from .stability import symmetric_state_unstable
+from .state import Numerics, State, shape_of, solve_state
 from .validation import check_tension
 
 #: Full wrapping is located to this accuracy in f.

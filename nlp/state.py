@@ -430,11 +430,6 @@ def _fit_amplitudes(reg: SineRegion, psi, psi0: float, psil: float) -> np.ndarra
     return np.linalg.lstsq(basis, resid, rcond=None)[0]
 
 
-def _tail_angle(beta0: float, sigma: float, t: np.ndarray) -> np.ndarray:
-    """Exact free-membrane angle at distance t from where it has angle beta0 (model.md §4)."""
-    return 4.0 * np.arctan(np.tan(beta0 / 4.0) * np.exp(-t * math.sqrt(sigma / 2.0)))
-
-
 def _cold_guess(prob: Problem, shape: FreeShape, sigma: float, f: float, s_c: float) -> np.ndarray:
     """A full-variable starting point: the free shape with the contact centred at s_c, the
     exact free-membrane solutions outside."""
@@ -454,11 +449,11 @@ def _cold_guess(prob: Problem, shape: FreeShape, sigma: float, f: float, s_c: fl
     else:
         x[lay["theta"]], x[lay["s0"]] = theta, s0
     length = num.outer_length if num.outer == "tail" else num.projection
-    bL = float(_tail_angle(aL, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
-    bR = float(_tail_angle(aR, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
-    x[lay["mL"]] = _fit_amplitudes(reg, lambda t: _tail_angle(aL, sigma, length * (1 - t)),
-                                   bL, aL)
-    x[lay["mR"]] = _fit_amplitudes(reg, lambda t: _tail_angle(aR, sigma, length * t), aR, bR)
+    tail = geometry.tail_angle
+    bL = float(tail(aL, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
+    bR = float(tail(aR, sigma, np.array([length]))[0]) if num.outer == "tail" else 0.0
+    x[lay["mL"]] = _fit_amplitudes(reg, lambda t: tail(aL, sigma, length * (1 - t)), bL, aL)
+    x[lay["mR"]] = _fit_amplitudes(reg, lambda t: tail(aR, sigma, length * t), aR, bR)
     x[lay["beta_L"]], x[lay["beta_R"]] = bL, bR
     x[lay["len_L"]] = x[lay["len_R"]] = length
     return x
@@ -675,76 +670,3 @@ def _binding_pairs(prob: Problem, state: State, assignment: dict) -> dict:
         out[side] = [(int(a), int(b)) for (a, b), gk in zip(rows, g, strict=True)
                      if a >= 0 and gk < 1e-7]
     return out
-
-
-@lru_cache(maxsize=16)
-def _curvature_functions(kind: str, area: bool, numerics: Numerics,
-                         contact: bool) -> tuple[ca.Function, ...]:
-    """Gradient of the energy, constraint Jacobian and Lagrangian Hessian of the full NLP."""
-    prob = problem(kind, area, False, numerics, contact)
-    w = ca.MX.sym("w", prob.n_w)
-    p = ca.MX.sym("p", prob.n_p)
-    lam = ca.MX.sym("lam", prob.n_g)
-    energy = prob.objective(w, p)
-    g = prob.constraints(w, p)
-    lagrangian = energy + ca.dot(lam, g)
-    return (ca.Function("energy_grad", [w, p], [ca.gradient(energy, w)]),
-            ca.Function("constraint_jac", [w, p], [ca.jacobian(g, w)]),
-            ca.Function("lagrangian_hess", [w, p, lam], [ca.hessian(lagrangian, w)[0]]))
-
-
-def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
-    """True if a mirror-symmetric state is a saddle of the full (asymmetric) problem: the
-    Hessian of its Lagrangian, reduced to the tangent space of the constraints (with the
-    binding non-penetration rows, mirrored to both sides), has a curvature below ``-tol`` (a
-    Cholesky test), so a lower asymmetric state lies nearby. None for a state that is not
-    symmetric."""
-    if not state.symmetric:
-        return None
-    particle, num = state.particle, state.numerics
-    kind, area = _kind(particle)
-    shape, w = shape_of(particle), state.x_full
-    assignment, binding = {}, np.zeros(0, dtype=bool)
-    if state.assignment:
-        left = state.assignment["L"]
-        q = len(problem(kind, area, False, num, True).region.tau)
-        right = np.where(left >= 0, q - 1 - left, -1)           # mirror image: tau -> 1 - tau
-        assignment = {"L": left, "R": right}
-        prob = problem(kind, area, False, num, True)
-        p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
-                    assignment)
-        gap = np.array(prob.constraints(w, p)).ravel()[prob.g_contact]
-        assigned = np.concatenate([assignment["L"][:, 0] >= 0, assignment["R"][:, 0] >= 0])
-        binding = assigned & (gap < 1e-7)       # assigned and touching
-    contact = bool(binding.any())               # else the plain problem's (cheaper) Hessian
-    prob = problem(kind, area, False, num, contact)
-    grad, jac, hess = _curvature_functions(kind, area, num, contact)
-    p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
-                assignment if contact else {})
-    active = np.ones(prob.n_g, dtype=bool)
-    if contact:
-        active[prob.g_contact] = binding
-    j = np.array(jac(w, p)).reshape(prob.n_g, prob.n_w)[active]
-    lam = np.zeros(prob.n_g)
-    if active.any():
-        lam[active] = -np.linalg.lstsq(j.T, np.array(grad(w, p)).ravel(), rcond=None)[0]
-    h = np.array(hess(w, p, lam))
-    h[np.abs(h) < 1e-150] = 0.0
-    fixed = ("len_L", "len_R") if num.outer == "tail" else ("beta_L", "beta_R")
-    free = np.ones(prob.n_w, dtype=bool)
-    for name in fixed:
-        free[prob.layout[name]] = False
-    j, h = j[:, free], h[np.ix_(free, free)]
-    if len(j):
-        _, sv, vt = np.linalg.svd(j)
-        z = vt[int((sv > 1e-10 * max(sv.max(), 1.0)).sum()):].T
-    else:
-        z = np.eye(h.shape[0])
-    z[np.abs(z) < 1e-150] = 0.0            # denormals make the BLAS calls 100x slower
-    reduced = z.T @ h @ z
-    reduced[np.abs(reduced) < 1e-150] = 0.0
-    try:
-        np.linalg.cholesky(reduced + tol * np.eye(len(reduced)))
-    except np.linalg.LinAlgError:
-        return True
-    return False

@@ -1,0 +1,89 @@
+"""Stability of a mirror-symmetric state against asymmetric perturbations.
+
+A symmetric state is solved by the half-size NLP, which cannot see asymmetric directions. Here
+the full (asymmetric) problem's Lagrangian Hessian at that state, reduced to the tangent space
+of its constraints, tells whether it is a minimum or a saddle of the full problem; the
+continuation seeds the asymmetric branch only at saddles.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .state import Numerics, State, _kind, _params, problem, shape_of
+
+
+@lru_cache(maxsize=16)
+def _curvature_functions(kind: str, area: bool, numerics: Numerics,
+                         contact: bool) -> tuple[ca.Function, ...]:
+    """Gradient of the energy, constraint Jacobian and Lagrangian Hessian of the full NLP."""
+    prob = problem(kind, area, False, numerics, contact)
+    w = ca.MX.sym("w", prob.n_w)
+    p = ca.MX.sym("p", prob.n_p)
+    lam = ca.MX.sym("lam", prob.n_g)
+    energy = prob.objective(w, p)
+    g = prob.constraints(w, p)
+    lagrangian = energy + ca.dot(lam, g)
+    return (ca.Function("energy_grad", [w, p], [ca.gradient(energy, w)]),
+            ca.Function("constraint_jac", [w, p], [ca.jacobian(g, w)]),
+            ca.Function("lagrangian_hess", [w, p, lam], [ca.hessian(lagrangian, w)[0]]))
+
+
+def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
+    """True if a mirror-symmetric state is a saddle of the full (asymmetric) problem: the
+    Hessian of its Lagrangian, reduced to the tangent space of the constraints (with the
+    binding non-penetration rows, mirrored to both sides), has a curvature below ``-tol`` (a
+    Cholesky test), so a lower asymmetric state lies nearby. None for a state that is not
+    symmetric."""
+    if not state.symmetric:
+        return None
+    particle, num = state.particle, state.numerics
+    kind, area = _kind(particle)
+    shape, w = shape_of(particle), state.x_full
+    assignment, binding = {}, np.zeros(0, dtype=bool)
+    if state.assignment:
+        left = state.assignment["L"]
+        q = len(problem(kind, area, False, num, True).region.tau)
+        right = np.where(left >= 0, q - 1 - left, -1)           # mirror image: tau -> 1 - tau
+        assignment = {"L": left, "R": right}
+        prob = problem(kind, area, False, num, True)
+        p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
+                    assignment)
+        gap = np.array(prob.constraints(w, p)).ravel()[prob.g_contact]
+        assigned = np.concatenate([assignment["L"][:, 0] >= 0, assignment["R"][:, 0] >= 0])
+        binding = assigned & (gap < 1e-7)       # assigned and touching
+    contact = bool(binding.any())               # else the plain problem's (cheaper) Hessian
+    prob = problem(kind, area, False, num, contact)
+    grad, jac, hess = _curvature_functions(kind, area, num, contact)
+    p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
+                assignment if contact else {})
+    active = np.ones(prob.n_g, dtype=bool)
+    if contact:
+        active[prob.g_contact] = binding
+    j = np.array(jac(w, p)).reshape(prob.n_g, prob.n_w)[active]
+    lam = np.zeros(prob.n_g)
+    if active.any():
+        lam[active] = -np.linalg.lstsq(j.T, np.array(grad(w, p)).ravel(), rcond=None)[0]
+    h = np.array(hess(w, p, lam))
+    h[np.abs(h) < 1e-150] = 0.0
+    fixed = ("len_L", "len_R") if num.outer == "tail" else ("beta_L", "beta_R")
+    free = np.ones(prob.n_w, dtype=bool)
+    for name in fixed:
+        free[prob.layout[name]] = False
+    j, h = j[:, free], h[np.ix_(free, free)]
+    if len(j):
+        _, sv, vt = np.linalg.svd(j)
+        z = vt[int((sv > 1e-10 * max(sv.max(), 1.0)).sum()):].T
+    else:
+        z = np.eye(h.shape[0])
+    z[np.abs(z) < 1e-150] = 0.0            # denormals make the BLAS calls 100x slower
+    reduced = z.T @ h @ z
+    reduced[np.abs(reduced) < 1e-150] = 0.0
+    try:
+        np.linalg.cholesky(reduced + tol * np.eye(len(reduced)))
+    except np.linalg.LinAlgError:
+        return True
+    return False
