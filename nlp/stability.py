@@ -16,27 +16,61 @@ import numpy as np
 from .state import Numerics, State, _kind, _params, problem, shape_of
 
 
+def _free(prob) -> np.ndarray:
+    """Mask of the variables the full NLP may move (the fixed outer lengths or far angles are
+    held by their bounds)."""
+    fixed = ("len_L", "len_R") if prob.numerics.outer == "tail" else ("beta_L", "beta_R")
+    free = np.ones(prob.n_w, dtype=bool)
+    for name in fixed:
+        free[prob.layout[name]] = False
+    return free
+
+
+@lru_cache(maxsize=16)
+def _antisymmetric_basis(kind: str, area: bool, numerics: Numerics) -> np.ndarray:
+    """Orthonormal basis (full variables x n_a) of the free directions orthogonal to the
+    mirror-symmetric ones; at a symmetric state the Hessian does not couple the two."""
+    sym = problem(kind, area, True, numerics, False)
+    full = problem(kind, area, False, numerics, False)
+    w = ca.MX.sym("w", sym.n_w)
+    expand = np.array(ca.Function("expand_jac", [w], [ca.jacobian(sym.expand(w), w)])(
+        np.zeros(sym.n_w)))
+    free = _free(full)
+    u, sv, _ = np.linalg.svd(expand[free], full_matrices=True)
+    rank = int((sv > 1e-12).sum())
+    basis = np.zeros((full.n_w, u.shape[0] - rank))
+    basis[free] = u[:, rank:]
+    return basis
+
+
 @lru_cache(maxsize=16)
 def _curvature_functions(kind: str, area: bool, numerics: Numerics,
                          contact: bool) -> tuple[ca.Function, ...]:
-    """Gradient of the energy, constraint Jacobian and Lagrangian Hessian of the full NLP."""
+    """Gradient of the energy, constraint Jacobian, and the Lagrangian Hessian of the full NLP
+    in the antisymmetric directions (``_antisymmetric_basis``): half the AD directions."""
     prob = problem(kind, area, False, numerics, contact)
+    basis = _antisymmetric_basis(kind, area, numerics)
     w = ca.MX.sym("w", prob.n_w)
+    u = ca.MX.sym("u", basis.shape[1])
     p = ca.MX.sym("p", prob.n_p)
     lam = ca.MX.sym("lam", prob.n_g)
     energy = prob.objective(w, p)
     g = prob.constraints(w, p)
-    lagrangian = energy + ca.dot(lam, g)
+    moved = w + ca.mtimes(basis, u)
+    lagrangian = prob.objective(moved, p) + ca.dot(lam, prob.constraints(moved, p))
     return (ca.Function("energy_grad", [w, p], [ca.gradient(energy, w)]),
             ca.Function("constraint_jac", [w, p], [ca.jacobian(g, w)]),
-            ca.Function("lagrangian_hess", [w, p, lam], [ca.hessian(lagrangian, w)[0]]))
+            ca.Function("antisymmetric_hess", [w, u, p, lam],
+                        [ca.hessian(lagrangian, u)[0]]))
 
 
 def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     """True if a mirror-symmetric state is a saddle of the full (asymmetric) problem: the
-    Hessian of its Lagrangian, reduced to the tangent space of the constraints (with the
-    binding non-penetration rows, mirrored to both sides), has a curvature below ``-tol`` (a
-    Cholesky test), so a lower asymmetric state lies nearby. None for a state that is not
+    Hessian of its Lagrangian in the antisymmetric directions, reduced to the tangent space of
+    the constraints (with the binding non-penetration rows, mirrored to both sides), has a
+    curvature below ``-tol`` (a Cholesky test), so a lower asymmetric state lies nearby. (The
+    symmetric directions need no test: the state minimises the symmetric NLP, and at a
+    symmetric point the Hessian does not couple the two.) None for a state that is not
     symmetric."""
     if not state.symmetric:
         return None
@@ -67,13 +101,10 @@ def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     lam = np.zeros(prob.n_g)
     if active.any():
         lam[active] = -np.linalg.lstsq(j.T, np.array(grad(w, p)).ravel(), rcond=None)[0]
-    h = np.array(hess(w, p, lam))
+    basis = _antisymmetric_basis(kind, area, num)
+    h = np.array(hess(w, np.zeros(basis.shape[1]), p, lam))
     h[np.abs(h) < 1e-150] = 0.0
-    fixed = ("len_L", "len_R") if num.outer == "tail" else ("beta_L", "beta_R")
-    free = np.ones(prob.n_w, dtype=bool)
-    for name in fixed:
-        free[prob.layout[name]] = False
-    j, h = j[:, free], h[np.ix_(free, free)]
+    j = j @ basis                  # symmetric rows vanish here; z-closure and contact remain
     if len(j):
         _, sv, vt = np.linalg.svd(j)
         z = vt[int((sv > 1e-10 * max(sv.max(), 1.0)).sum()):].T
