@@ -1,7 +1,8 @@
 """Membrane wrapping of elastic and rigid 2D nanoparticles (Yi & Gao, PRE 89, 062712 (2014)).
 
 Public API: :class:`Particle`, :func:`solve_state` (one wrapping state as a CasADi/Ipopt NLP),
-:class:`State`, :class:`Numerics`, :func:`free_shape`.
+:class:`State`, :class:`Numerics`, :func:`free_shape`, :func:`energy_profile` (a profile with its
+branches, :class:`Profile`) and :mod:`phases` (boundaries and phase maps from profile tables).
 """
 
 import os
@@ -12,8 +13,11 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+from . import phases  # noqa: E402
+from .continuation import Profile, energy_profile  # noqa: E402
 from .free_shape import FreeShape, free_shape  # noqa: E402
 from .particle import Particle  # noqa: E402
 from .state import Numerics, State, solve_state  # noqa: E402
 
-__all__ = ["FreeShape", "Numerics", "Particle", "State", "free_shape", "solve_state"]
+__all__ = ["FreeShape", "Numerics", "Particle", "Profile", "State", "energy_profile",
+           "free_shape", "phases", "solve_state"]
