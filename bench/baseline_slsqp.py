@@ -11,10 +11,19 @@ variables as they are (no scaling), the same bounds, and the same starting point
 
 Ipopt (the bare ``prob.solver`` call from the same point, without constraint multipliers, so both
 get the same information) is timed in the same run; SLSQP's ``ftol`` is swept until its energy
-matches Ipopt's to 1e-8. Writes the section "SLSQP baseline" of bench/README.md.
+matches Ipopt's to 1e-8.
 
-Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/baseline_slsqp.py [--repeats N] [--no-readme]``
-(needs scipy).
+Per profile (``--profile-modes``, default 20 30 40 80): the flat-side symmetric branch along the
+f values of ``energy_profile(..., f_start=0.01, f_step=0.01, branches="symmetric")`` (its grid
+rows and its full-wrapping f), the plain symmetric NLP solved by a warm-started loop of bare
+Ipopt calls and by a warm-started loop of careful SLSQP solves (one ftol for the whole profile,
+chosen by the same equal-accuracy rule), against the wall time of that ``energy_profile`` call;
+plus the counts of a ``branches="auto"`` profile and an *estimate* (not a run) of what SLSQP
+would take for it. Writes the section "SLSQP baseline" of bench/README.md.
+
+Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/baseline_slsqp.py [--repeats N]
+[--profile-modes 20 30 40 80] [--profile-repeats N] [--no-readme]`` (needs scipy); about
+5 minutes, most of it the SLSQP profiles at modes = 80.
 """
 
 from __future__ import annotations
@@ -24,13 +33,16 @@ import _common as C  # first: pins BLAS/OpenMP threads to 1 before numpy/casadi 
 # isort: on
 
 import argparse
+import math
 import time
+import warnings
 
 import casadi as ca
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
 import nlp
+from nlp import continuation as ncont
 from nlp import state as nstate
 
 FTOLS = (1e-6, 1e-8, 1e-10, 1e-12)
@@ -47,10 +59,26 @@ class _Timeout(Exception):
     pass
 
 
-def slsqp(prob, args: dict, variant: str, ftol: float) -> dict:
-    """One SLSQP solve; returns time, counters, energy and residual (or a timeout)."""
+_CAREFUL: dict[int, tuple] = {}
+
+
+def careful_functions(prob) -> tuple[ca.Function, ca.Function]:
+    """(w, p) -> (E, dE/dw) and (w, p) -> dg/dw, built once per Problem on fresh MX symbols
+    from the Problem's ``objective`` and ``constraints`` (what a careful user writes)."""
+    if id(prob) not in _CAREFUL:
+        w, pp = ca.MX.sym("w", prob.n_w), ca.MX.sym("p", prob.n_p)
+        e, g = prob.objective(w, pp), prob.constraints(w, pp)
+        _CAREFUL[id(prob)] = (prob, ca.Function("f_grad", [w, pp], [e, ca.gradient(e, w)]),
+                              ca.Function("jac_g", [w, pp], [ca.jacobian(g, w)]))
+    return _CAREFUL[id(prob)][1:]
+
+
+def slsqp(prob, args: dict, variant: str, ftol: float, deadline: float | None = None) -> dict:
+    """One SLSQP solve; returns time, counters, energy and residual (or a timeout). The
+    derivative Functions of "careful" are built outside the timed call (and reused)."""
     p = args["p"]
-    deadline = time.perf_counter() + BUDGET[variant]
+    if deadline is None:
+        deadline = time.perf_counter() + BUDGET[variant]
     count = {"f": 0, "g": 0, "jac": 0, "t_cb": 0.0}
 
     def check() -> None:
@@ -58,10 +86,7 @@ def slsqp(prob, args: dict, variant: str, ftol: float) -> dict:
             raise _Timeout
 
     if variant == "careful":
-        w, pp = ca.MX.sym("w", prob.n_w), ca.MX.sym("p", prob.n_p)
-        e, g = prob.objective(w, pp), prob.constraints(w, pp)
-        fgrad = ca.Function("f_grad", [w, pp], [e, ca.gradient(e, w)])
-        jac = ca.Function("jac_g", [w, pp], [ca.jacobian(g, w)])
+        fgrad, jac = careful_functions(prob)
 
         def fun(x):
             check()
@@ -163,6 +188,214 @@ def run_case(modes: int, start: str, variant: str, repeats: int) -> list[dict]:
     return rows
 
 
+# ----------------------------------------------------------------------------- whole profiles
+#: Profiles: v = 0.8, k = 1, sigma-bar = 1, flat-side symmetric branch on this f grid.
+PROFILE_MODES = (20, 30, 40, 80)
+F_START, F_STEP = 0.01, 0.01
+#: Stop one SLSQP profile (one ftol) after this long (s); later ftols are then skipped.
+PROFILE_BUDGET = 180.0
+#: Repeat the matched SLSQP profile while the repeats so far took less than this (s).
+PROFILE_REPEAT_BUDGET = 60.0
+
+
+def _profile_run(modes: int, branches: str, capture: bool = False) -> dict:
+    """One ``energy_profile`` run (its wall time); with ``capture`` also every state it solved
+    and the Ipopt solves by NLP (nlp.state._solve and nlp.continuation.solve_state /
+    symmetric_state_unstable wrapped for the duration of the run, as bench/profile.py does)."""
+    num = nlp.Numerics(modes=modes)
+    states, solves = [], {"sym": 0, "full": 0, "contact": 0, "stab": 0, "t_stab": 0.0}
+    orig = (nstate._solve, ncont.solve_state, ncont.symmetric_state_unstable)
+
+    def solve(prob, *a, **kw):
+        solves["sym" if prob.symmetric else "full"] += 1
+        solves["contact"] += int(prob.contact)
+        return orig[0](prob, *a, **kw)
+
+    def solve_state(*a, **kw):
+        st = orig[1](*a, **kw)
+        states.append(st)
+        return st
+
+    def unstable(*a, **kw):
+        t0 = time.perf_counter()
+        out = orig[2](*a, **kw)
+        solves["stab"] += 1
+        solves["t_stab"] += time.perf_counter() - t0
+        return out
+
+    if capture:
+        nstate._solve, ncont.solve_state, ncont.symmetric_state_unstable = (
+            solve, solve_state, unstable)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            t0 = time.perf_counter()
+            prof = ncont.energy_profile(C.PARTICLE, C.SIGMA, f_start=F_START, f_step=F_STEP,
+                                        numerics=num, branches=branches)
+            wall = time.perf_counter() - t0
+    finally:
+        nstate._solve, ncont.solve_state, ncont.symmetric_state_unstable = orig
+    return {"wall": wall, "prof": prof, "states": states, "solves": solves,
+            "warnings": [str(w.message) for w in caught]}
+
+
+def _binding_rows(modes: int, table, states: list) -> np.ndarray:
+    """Per row of the symmetric profile: does a non-penetration row bind at its state (gap
+    below 1e-7, ``nlp.state._binding_pairs``)? Then the plain NLP is a different problem."""
+    kind, area = nstate._kind(C.PARTICLE)
+    prob_c = nstate.problem(kind, area, True, nlp.Numerics(modes=modes), True)
+    out = []
+    for f, e in zip(table["f"], table["dE_el"], strict=True):
+        st = next(s for s in reversed(states) if s.f == f and s.dE_el == e)
+        pairs = nstate._binding_pairs(prob_c, st, st.assignment) if st.assignment else {}
+        out.append(any(len(v) for v in pairs.values()))
+    return np.array(out)
+
+
+def ipopt_chain(prob, fs, ps, bounds, x0) -> dict:
+    """The bare ``prob.solver`` along fs, each call started from the previous solution (x only,
+    no multipliers, as SLSQP); per-state wall times of the solver calls."""
+    x, ts, es, its, ok, xs = x0, [], [], 0, True, []
+    zeros = np.zeros(prob.n_g)
+    for p, (lb, ub) in zip(ps, bounds, strict=True):
+        t0 = time.perf_counter()
+        sol = prob.solver(x0=x, p=p, lbx=lb, ubx=ub, lbg=zeros, ubg=zeros)
+        ts.append(time.perf_counter() - t0)
+        stats = prob.solver.stats()
+        its += int(stats["iter_count"])
+        ok &= bool(stats["success"])
+        x = np.array(sol["x"]).ravel()
+        xs.append(x)
+        es.append(float(sol["f"]))
+    resid = max(float(np.abs(prob.constraints(w, p).full()).max())
+                for w, p in zip(xs, ps, strict=True))
+    return {"t": np.array(ts), "E": np.array(es), "it": its, "ok": ok, "resid": resid}
+
+
+def slsqp_chain(prob, fs, ps, bounds, x0, ftol: float) -> dict:
+    """SLSQP ("careful") along fs, each state started from the previous SLSQP solution."""
+    deadline = time.perf_counter() + PROFILE_BUDGET
+    x, ts, es, rs, its, fails = x0, [], [], [], 0, 0
+    for p, (lb, ub) in zip(ps, bounds, strict=True):
+        r = slsqp(prob, dict(x0=x, p=p, lbx=lb, ubx=ub), "careful", ftol, deadline)
+        if r["timeout"]:
+            return {"timeout": True, "ftol": ftol, "done": len(ts),
+                    "t_total": sum(ts) + r["t"]}
+        ts.append(r["t"])
+        es.append(r["E"])
+        rs.append(r["resid"])
+        its += r["nit"]
+        fails += int(not r["success"])
+        x = r["x"]
+    return {"timeout": False, "ftol": ftol, "t": np.array(ts), "t_total": float(sum(ts)),
+            "E": np.array(es), "resid": np.array(rs), "it": its, "fails": fails}
+
+
+def full_state_cost(modes: int, repeats: int) -> dict:
+    """SLSQP ("careful") on the full (asymmetric) NLP at f = 0.3, warm from the full state at
+    f = 0.29, at the loosest ftol matching Ipopt (the per-state cost behind the estimate for
+    the asymmetric search)."""
+    prob = C.build(modes, False)
+    prev = nlp.solve_state(C.PARTICLE, C.SIGMA, C.F_PREV, symmetric=False,
+                           numerics=nlp.Numerics(modes=modes))
+    args = C.ipopt_args(prob, prob.reduce @ prev.x_full)
+    t_ip, sol = C.timed(lambda: prob.solver(**args), repeats)
+    e_ip = float(sol["f"])
+    careful_functions(prob)
+    best = None
+    for ftol in FTOLS:
+        runs = [slsqp(prob, args, "careful", ftol)]
+        if runs[0]["timeout"]:
+            break
+        while len(runs) < repeats and sum(r["t"] for r in runs) < 20:
+            runs.append(slsqp(prob, args, "careful", ftol))
+        r = runs[-1]
+        row = {"ftol": ftol, "t": C.med([x["t"] for x in runs]), "nit": r["nit"],
+               "dE": abs(r["E"] - e_ip), "resid": r["resid"], "t_ipopt": C.med(t_ip),
+               "n_w": prob.n_w}
+        if best is None or row["dE"] < best["dE"]:
+            best = row
+        if row["dE"] <= MATCH and row["resid"] <= MATCH:
+            return {**row, "matched": True}
+    return {**(best or {"t": float("nan")}), "matched": False}
+
+
+def run_profile(modes: int, repeats: int) -> dict:
+    """The symmetric profile: energy_profile (timed), then Ipopt and SLSQP along its f values."""
+    nstate.problem.cache_clear()
+    first = _profile_run(modes, "symmetric", capture=True)    # from empty caches: incl. builds
+    table = first["prof"].table
+    walls = [_profile_run(modes, "symmetric")["wall"] for _ in range(repeats)]
+    binding = _binding_rows(modes, table, first["states"])
+    fs = table["f"].to_numpy()
+    e0 = C.PARTICLE.stiffness_ratio * C.shape().bending
+    e_prof = table["dE_el"].to_numpy() + e0
+    prob = C.build(modes, True)
+    ps = [nstate._params(prob, C.PARTICLE, C.shape(), C.SIGMA, float(f), C.S_C, {}) for f in fs]
+    bounds = [nstate._bounds(prob, float(f)) for f in fs]
+    x0 = C.cold_x0(prob, f=float(fs[0]))
+    ip_runs = [ipopt_chain(prob, fs, ps, bounds, x0) for _ in range(repeats)]
+    ip = sorted(ip_runs, key=lambda r: r["t"].sum())[(len(ip_runs) - 1) // 2]
+    t_build = time.perf_counter()
+    careful_functions(prob)
+    t_build = time.perf_counter() - t_build
+    sweep, hit = [], None
+    for ftol in FTOLS:
+        ch = slsqp_chain(prob, fs, ps, bounds, x0, ftol)
+        if not ch["timeout"]:
+            ch["dE"] = float(np.abs(ch["E"] - ip["E"]).max())
+            ch["g"] = float(ch["resid"].max())
+            ch["matched"] = ch["dE"] <= MATCH and ch["g"] <= MATCH and not ch["fails"]
+        sweep.append(ch)
+        print(f"  SLSQP profile modes {modes} ftol {ftol:.0e}: " + (
+            f"stopped after {ch['done']} states, {ch['t_total']:.0f} s" if ch["timeout"] else
+            f"{ch['t_total']:.2f} s, {ch['it']} it, max |dE| {ch['dE']:.1e}, "
+            f"max |g| {ch['g']:.1e}, {ch['fails']} not successful"), flush=True)
+        if ch["timeout"]:
+            break
+        if hit is None and ch["matched"]:
+            hit = ch
+    chosen = hit or min((c for c in sweep if not c["timeout"]), key=lambda c: c["dE"],
+                        default=None)
+    runs = [chosen] if chosen else []
+    while chosen and len(runs) < repeats and sum(r["t_total"] for r in runs) \
+            < PROFILE_REPEAT_BUDGET:
+        runs.append(slsqp_chain(prob, fs, ps, bounds, x0, chosen["ftol"]))
+    runs = [r for r in runs if not r["timeout"]]
+    med_run = sorted(runs, key=lambda r: r["t_total"])[(len(runs) - 1) // 2] if runs else None
+    free = ~binding
+    out = {"modes": modes, "n_w": prob.n_w, "states": len(fs), "f_full": float(fs[-1]),
+           "n_binding": int(binding.sum()), "f_binding_max": float(fs[binding].max())
+           if binding.any() else float("nan"),
+           "t_prof_first": first["wall"], "t_prof": C.med(walls), "prof_walls": walls,
+           "prof_solves": first["solves"]["sym"], "prof_contact": first["solves"]["contact"],
+           "warnings": first["warnings"], "t_ip": float(ip["t"].sum()), "it_ip": ip["it"],
+           "ip_ok": ip["ok"], "ip_resid": ip["resid"],
+           "ip_walls": [float(r["t"].sum()) for r in ip_runs],
+           "dE_ip_prof": float(np.abs(ip["E"] - e_prof)[free].max()),
+           "dE_ip_prof_binding": float(np.abs(ip["E"] - e_prof)[binding].max())
+           if binding.any() else float("nan"),
+           "t_build_slsqp": t_build, "sweep": sweep, "matched": hit is not None}
+    if med_run is not None:
+        out.update(
+            ftol=med_run["ftol"], t_s=med_run["t_total"], it_s=med_run["it"],
+            s_walls=[r["t_total"] for r in runs], fails=med_run["fails"],
+            dE=float(np.abs(med_run["E"] - ip["E"]).max()), g=float(med_run["resid"].max()),
+            dE_prof=float(np.abs(med_run["E"] - e_prof)[free].max()),
+            t_s_free=float(med_run["t"][free].sum()), t_ip_free=float(ip["t"][free].sum()),
+            t_s_state=float(med_run["t"].mean()))
+    return out
+
+
+def run_auto(modes: int) -> dict:
+    """What ``branches="auto"`` adds: Ipopt solves by NLP and the stability tests (one counted
+    run after an uncounted one that builds the full NLPs), for the SLSQP estimate."""
+    _profile_run(modes, "auto")
+    r = _profile_run(modes, "auto", capture=True)
+    return {"wall": r["wall"], **r["solves"], "rows": len(r["prof"].table),
+            "calls": len(r["states"])}
+
+
 def _line(r: dict) -> str:
     head = (f"{r['variant']:7s} modes {r['modes']:3d} {r['start']} ftol {r['ftol']:.0e}: "
             f"ipopt {C.ms(r['t_ipopt'])} ms ({r['it_ipopt']} it)")
@@ -180,10 +413,166 @@ def matched(r: dict) -> bool:
     return not r["timeout"] and r["dE"] <= MATCH and r["resid"] <= MATCH
 
 
+def _profile_line(r: dict) -> str:
+    if "t_s" not in r:
+        return f"modes {r['modes']}: SLSQP did not finish a profile"
+    return (f"modes {r['modes']}: {r['states']} states; SLSQP {r['t_s']:.2f} s (ftol "
+            f"{r['ftol']:.0e}, max |dE| {r['dE']:.1e}), Ipopt loop {r['t_ip']:.3f} s, "
+            f"energy_profile {r['t_prof']:.2f} s; SLSQP / Ipopt {r['t_s'] / r['t_ip']:.1f}, "
+            f"SLSQP / energy_profile {r['t_s'] / r['t_prof']:.1f}")
+
+
+def _estimate(r: dict) -> tuple[float, float] | None:
+    """Estimated SLSQP time of the branches="auto" profile (s) and its ratio to the measured
+    auto wall: every Ipopt solve of the auto run replaced by one SLSQP solve of the same NLP
+    size (per-state costs measured here), plus the stability tests as measured."""
+    a, full = r["auto"], r["full_state"]
+    if "t_s_state" not in r or not math.isfinite(full.get("t", math.nan)):
+        return None
+    est = a["sym"] * r["t_s_state"] + a["full"] * full["t"] + a["t_stab"]
+    return est, est / a["wall"]
+
+
+def profile_text(profiles: list[dict], repeats: int) -> str:
+    """The per-profile part of the README section."""
+    ok = [r for r in profiles if "t_s" in r]
+
+    def ratio(a: float, b: float) -> str:
+        return f"{a / b:.1f}"
+
+    main_rows = [[r["modes"], r["n_w"], r["states"], f"{r['ftol']:.0e}"
+                  + ("" if r["matched"] else " (not matched)"), f"{r['t_s']:.2f}", r["it_s"],
+                  f"{r['t_ip']:.3f}", r["it_ip"], f"{r['t_prof']:.2f}",
+                  f"{r['t_prof_first']:.2f}", ratio(r["t_s"], r["t_ip"]),
+                  ratio(r["t_s"], r["t_prof"]), f"{r['dE']:.1e}", f"{r['g']:.1e}",
+                  f"{r['dE_prof']:.1e}"] for r in ok]
+    main = C.md_table(["modes", "n_w", "states", "ftol needed", "SLSQP s", "SLSQP it",
+                       "Ipopt loop s", "Ipopt it", "energy_profile s",
+                       "energy_profile s (incl. builds)", "SLSQP / Ipopt loop",
+                       "SLSQP / energy_profile", "max abs(E − E_ipopt)", "max abs g",
+                       "max abs(E − E_profile), free rows"], main_rows)
+    detail_rows = [[r["modes"], f"{r['f_full']:.5f}", f"{r['n_binding']} (f ≤ "
+                    f"{r['f_binding_max']:.2f})", f"{r['dE_ip_prof']:.1e}",
+                    f"{r['dE_ip_prof_binding']:.1e}",
+                    ratio(r["t_s_free"], r["t_ip_free"]) if "t_s_free" in r else "",
+                    f"{r['prof_solves']} ({r['prof_contact']})",
+                    f"{1e3 * r['t_s_state']:.1f}" if "t_s_state" in r else "",
+                    f"{1e3 * r['t_ip'] / r['states']:.2f}",
+                    f"{1e3 * r['t_build_slsqp']:.0f}"] for r in profiles]
+    detail = C.md_table(["modes", "f_full", "states with a binding contact row",
+                         "abs(E_ipopt − E_profile), free rows",
+                         "same, binding rows", "SLSQP / Ipopt loop, free rows only",
+                         "energy_profile Ipopt solves (contact)", "SLSQP ms / state",
+                         "Ipopt ms / state", "SLSQP derivative build ms"], detail_rows)
+    sweep_rows = []
+    for r in profiles:
+        for ch in r["sweep"]:
+            if ch["timeout"]:
+                sweep_rows.append([r["modes"], f"{ch['ftol']:.0e}",
+                                   f"> {ch['t_total']:.0f} (stopped after {ch['done']})",
+                                   "", "", "", "", ""])
+                continue
+            sweep_rows.append([r["modes"], f"{ch['ftol']:.0e}", f"{ch['t_total']:.2f}",
+                               ch["it"], f"{ch['dE']:.1e}", f"{ch['g']:.1e}", ch["fails"],
+                               ratio(ch["t_total"], r["t_ip"])])
+    sweep = C.md_table(["modes", "ftol", "SLSQP s", "SLSQP it", "max abs(E − E_ipopt)",
+                        "max abs g", "states not successful", "t / t_ipopt loop"], sweep_rows)
+    est_rows = []
+    for r in profiles:
+        a, full, est = r["auto"], r["full_state"], _estimate(r)
+        est_rows.append([
+            r["modes"], f"{a['wall']:.2f}", f"{a['sym']} / {a['full']}",
+            f"{r['prof_solves']}", f"{a['stab']} ({a['t_stab']:.2f} s)",
+            f"{1e3 * r['t_s_state']:.1f}" if "t_s_state" in r else "",
+            (f"{1e3 * full['t']:.1f} ({full['nit']} it, ftol {full['ftol']:.0e}"
+             + ("" if full["matched"] else ", not matched") + ")") if "nit" in full else "",
+            f"{1e3 * full['t_ipopt']:.1f}" if "t_ipopt" in full else "",
+            f"~{est[0]:.1f}" if est else "", f"~{est[1]:.1f}" if est else ""])
+    est = C.md_table(["modes", "auto profile s (measured)", "Ipopt solves sym / full",
+                      "of these in the symmetric profile", "stability tests",
+                      "SLSQP ms / sym state", "SLSQP ms / full state (f = 0.3)",
+                      "Ipopt ms / full state", "SLSQP auto profile s (estimate)",
+                      "ratio (estimate)"], est_rows)
+    walls = "; ".join(
+        f"modes {r['modes']}: SLSQP {', '.join(f'{w:.2f}' for w in r.get('s_walls', []))}; "
+        f"Ipopt loop {', '.join(f'{w:.3f}' for w in r['ip_walls'])}; energy_profile "
+        f"{', '.join(f'{w:.2f}' for w in r['prof_walls'])}" for r in profiles)
+    warn = sorted({w for r in profiles for w in r["warnings"]})
+    n_states = sorted({r["states"] for r in profiles})
+    return f"""
+### Per profile
+
+The mirror-symmetric flat-side branch (v = 0.8, k = 1, σ̄ = 1) solved along the f values of
+`energy_profile(particle, 1.0, f_start={F_START}, f_step={F_STEP},
+numerics=Numerics(modes=M), branches="symmetric")`: its table's rows, the grid points
+f = {F_START}, {F_START + F_STEP:.2f}, … and its full-wrapping f (last row), i.e.
+{'/'.join(str(n) for n in n_states)} states. SLSQP is given these f values (it does not
+locate full wrapping itself).
+
+- **NLP**: for both solvers the plain symmetric half-size NLP
+  (`nlp.state.problem("elastic", True, True, Numerics(modes=M), False)`, no non-penetration
+  rows). `energy_profile` switches the non-penetration rows on at its first (cold) state and
+  carries them along the branch (the "(contact)" count below), so "rows where Ipopt did not
+  need them" would be empty; a row actually *binds* (gap < 1e-7, `nlp.state._binding_pairs`
+  on the profile's states) only at small f, where the plain NLP lets the membrane dip into the
+  particle's concave flat side ("binding rows"); on the other ("free") rows the plain NLP's
+  minimum is the profile's state (column "abs(E_ipopt − E_profile), free rows").
+- **Continuation**: both start from the cold guess at f = {F_START} (`_cold_guess`, s_c = π/2);
+  every later state starts from the same solver's previous solution (variables only: no
+  predictor, no multipliers; SLSQP cannot take multipliers).
+- **Ipopt loop**: the bare `prob.solver(...)` calls (as in the per-state tables), parameter
+  vectors and bounds built beforehand; time = sum of the calls' wall times; median of
+  {repeats} loops. All its states succeed; constraint residual
+  ≤ {max(r['ip_resid'] for r in profiles):.0e}.
+- **SLSQP**: "careful" (CasADi gradient and Jacobian Functions, built once per NLP and not
+  timed), the same bounds; time = sum of the `minimize` calls; median of up to {repeats}
+  loops (fewer when one takes more than {PROFILE_REPEAT_BUDGET:.0f} s in total). **ftol
+  needed**: the loosest of {', '.join(f'{x:.0e}' for x in FTOLS)} with every state within
+  {MATCH:.0e} of the Ipopt loop's energy, max |g| ≤ {MATCH:.0e} and every `minimize` call
+  successful (one ftol for the whole profile; SLSQP at a given ftol continues from its own
+  solutions). A profile is stopped after {PROFILE_BUDGET:.0f} s.
+- **energy_profile**: the call's wall time with its NLPs already built (median of {repeats}
+  runs), and its first run from empty solver caches ("incl. builds"). It does more than the
+  loops: it locates f_full by bisection (the extra Ipopt solves), solves the NLP with the
+  non-penetration rows (re-assigned until they settle), and decodes and checks every state.
+
+{main}
+
+{detail}
+
+All SLSQP profiles (ftol sweep):
+
+{sweep}
+
+Wall times of all runs (s): {walls}.
+
+Warnings issued by `energy_profile`: {'; '.join(warn) if warn else 'none'}.
+
+**With the asymmetric search** (`branches="auto"`, as in "Profiles" below) the profile also
+follows the tip branch (symmetric NLP) and searches for the asymmetric branch (full NLP: seeds
+from the flat-side states and their continuation), and tests each flat-side state's stability
+(`symmetric_state_unstable`, a Hessian test independent of the solver). The counts and the
+auto wall are measured (one run with counting wrappers on `_solve`, `solve_state` and
+`symmetric_state_unstable`, after an uncounted one that builds the full NLPs); SLSQP was **not
+run** on that profile. The **estimate** replaces each Ipopt solve by one SLSQP solve of the
+same NLP at the per-state cost measured here (symmetric: the mean over the SLSQP profile
+above; full NLP: one state, f = 0.3 warm from f = 0.29, the loosest ftol matching Ipopt there,
+median of up to {repeats}) and adds the stability tests' measured time. It ignores that the
+contact solves have inequality rows (several per state when re-assigned) and that SLSQP may
+need a tighter ftol or more iterations near the bifurcations, so it is a rough guide, not a
+measurement:
+
+{est}
+"""
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--modes", type=int, nargs="*", default=list(C.MODES))
+    ap.add_argument("--profile-modes", type=int, nargs="*", default=list(PROFILE_MODES),
+                    help="modes of the per-profile comparison (none: skip it)")
+    ap.add_argument("--profile-repeats", type=int, default=3)
     ap.add_argument("--no-readme", action="store_true")
     args = ap.parse_args()
     info = C.machine()
@@ -243,7 +632,7 @@ def main() -> None:
     print(summary)
     print()
     print(sweep)
-    resid_ip = max(r["resid_ipopt"] for r in rows)
+    resid_ip = max((r["resid_ipopt"] for r in rows), default=float("nan"))
     text = f"""
 Measured by `bench/baseline_slsqp.py`. The symmetric half-size NLP (elastic, area constraint;
 v = 0.8, k = 1, σ̄ = 1, f = 0.3, n_w = number of variables), minimised by
@@ -279,6 +668,18 @@ All runs:
 
 {sweep}
 """
+    profiles = []
+    for modes in args.profile_modes:
+        print(f"profile, modes {modes}:", flush=True)
+        r = run_profile(modes, args.profile_repeats)
+        r["full_state"] = full_state_cost(modes, args.repeats)
+        r["auto"] = run_auto(modes)
+        profiles.append(r)
+        print(_profile_line(r), flush=True)
+    if profiles:
+        ptext = profile_text(profiles, args.profile_repeats)
+        print(ptext)
+        text += "\n" + ptext
     if not args.no_readme:
         C.update_readme("slsqp", text)
 

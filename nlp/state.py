@@ -577,6 +577,10 @@ def _solve_contact(prob: Problem, particle: Particle, shape: FreeShape, sigma: f
             break
         assignment, x_full, lam_g = new, state.x_full, state.lam_g
     state.iterations = iterations
+    if state.converged and not any(_binding_pairs(prob, state, state.assignment).values()):
+        # nothing presses on the membrane: the next step starts without the rows (the plain
+        # NLP is cheaper) and switches them on again if the membrane would cross the particle
+        state.assignment = {}
     return state
 
 
