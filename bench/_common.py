@@ -59,7 +59,7 @@ def ipopt_args(prob: nstate.Problem, x0: np.ndarray, f: float = F, sigma: float 
                particle: nlp.Particle = PARTICLE, lam_g0: np.ndarray | None = None) -> dict:
     """Arguments of ``prob.solver`` as nlp.state._solve builds them (no contact rows)."""
     p = nstate._params(prob, particle, shape(particle), sigma, f, S_C, {})
-    lbx, ubx = nstate._bounds(prob, f)
+    lbx, ubx = nstate._bounds(prob)
     args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(prob.n_g), ubg=np.zeros(prob.n_g))
     if lam_g0 is not None:
         args["lam_g0"] = lam_g0

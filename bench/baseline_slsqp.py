@@ -332,7 +332,7 @@ def run_profile(modes: int, repeats: int) -> dict:
     e_prof = table["dE_el"].to_numpy() + e0
     prob = C.build(modes, True)
     ps = [nstate._params(prob, C.PARTICLE, C.shape(), C.SIGMA, float(f), C.S_C, {}) for f in fs]
-    bounds = [nstate._bounds(prob, float(f)) for f in fs]
+    bounds = [nstate._bounds(prob)] * len(fs)
     x0 = C.cold_x0(prob, f=float(fs[0]))
     ip_runs = [ipopt_chain(prob, fs, ps, bounds, x0) for _ in range(repeats)]
     ip = sorted(ip_runs, key=lambda r: r["t"].sum())[(len(ip_runs) - 1) // 2]

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -34,7 +34,7 @@ from . import geometry
 from .free_shape import lobe_point
 from .particle import Particle
 from .stability import symmetric_state_unstable
-from .state import Numerics, State, shape_of, solve_state
+from .state import Numerics, State, _kind, _layout, shape_of, solve_state
 from .validation import check_tension
 
 #: Full wrapping is located to this accuracy in f.
@@ -105,21 +105,17 @@ def _predict(prev: State, prev2: State | None, f_new: float) -> State:
 
 
 def _copy_with(state: State, x_full: np.ndarray) -> State:
-    from dataclasses import replace
-
     return replace(state, x_full=x_full)
 
 
 class _Solver:
-    """Solves states of one (particle, sigma, numerics) and counts the work."""
+    """Solves states of one (particle, sigma, numerics)."""
 
     def __init__(self, particle: Particle, sigma: float, numerics: Numerics) -> None:
         self.particle, self.sigma, self.numerics = particle, sigma, numerics
-        self.solves = 0
 
     def __call__(self, f: float, guess: State | None = None, *, symmetric: bool,
                  center: float = math.pi / 2.0) -> State:
-        self.solves += 1
         return solve_state(self.particle, self.sigma, f, guess=guess, symmetric=symmetric,
                            contact_center=center, numerics=self.numerics)
 
@@ -208,10 +204,7 @@ def _seed_asymmetric(solve: _Solver, sym: State) -> tuple[State | None, bool]:
 
 
 def _full_layout(state: State) -> dict:
-    from .state import _layout
-
-    kind = "rigid" if (state.particle.rigid or state.particle.circular) else "elastic"
-    return _layout(kind, state.numerics.modes)
+    return _layout(_kind(state.particle)[0], state.numerics.modes)
 
 
 def energy_profile(particle: Particle, sigma: float, *, f_start: float = 0.01,
@@ -332,7 +325,7 @@ def _assemble(particle: Particle, sigma: float, grid: np.ndarray, branches: dict
         if label in (labels["flat"],) and why != "full wrapping":
             warnings.warn(f"v={v}, k={particle.stiffness_ratio}, sigma={sigma}: branch "
                           f"{label} did not reach full wrapping ({why})", stacklevel=3)
-    return Profile(table, shapes, f_full, stops, _symmetry_window(table, labels["asym"]))
+    return Profile(table, shapes, f_full, stops, symmetry_window(table))
 
 
 def _row(st: State, label: str, v: float, full: bool) -> dict:
@@ -361,10 +354,12 @@ def _lowest_flags(table: pd.DataFrame) -> np.ndarray:
     return flags
 
 
-def _symmetry_window(table: pd.DataFrame, asym_label: str) -> tuple[float, float] | None:
+def symmetry_window(table: pd.DataFrame) -> tuple[float, float] | None:
+    """First and last f where the lowest branch of a profile table is asymmetric (elastic) or
+    tilted (rigid), or None."""
     if table.empty:
         return None
-    rows = table[table["lowest"] & (table["branch"] == asym_label)]
+    rows = table[table["lowest"] & table["branch"].isin(["asymmetric", "tilted"])]
     if rows.empty:
         return None
     return float(rows["f"].min()), float(rows["f"].max())

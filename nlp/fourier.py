@@ -54,8 +54,8 @@ class SineRegion:
     quadrature, ``panel_nodes`` nodes on each of ``ceil(nodes / panel_nodes)`` equal panels.
 
     Attributes: ``tau`` (nodes on [0, 1], panel by panel), ``weights`` (sum 1), ``basis``
-    (nodes x modes, ``sin(pi j tau_q)``), ``cumulative`` (nodes x nodes: integral from 0 to
-    each node; block lower-triangular, applied by :meth:`cumulate` in O(nodes x panel_nodes)).
+    (nodes x modes, ``sin(pi j tau_q)``); :meth:`cumulate` integrates from 0 to each node in
+    O(nodes x panel_nodes).
     """
 
     modes: int
@@ -64,7 +64,6 @@ class SineRegion:
     tau: np.ndarray = field(init=False, repr=False)
     weights: np.ndarray = field(init=False, repr=False)
     basis: np.ndarray = field(init=False, repr=False)
-    cumulative: np.ndarray = field(init=False, repr=False)
     j2: np.ndarray = field(init=False, repr=False)
     panels: int = field(init=False, repr=False)
 
@@ -72,21 +71,14 @@ class SineRegion:
         m = min(self.panel_nodes, self.nodes)
         panels = -(-self.nodes // m)
         tm, wm = gauss_legendre(m)
-        cm = integration_matrix(m)
         tau = ((np.arange(panels)[:, None] + tm[None, :]) / panels).ravel()
         w = np.tile(wm, panels) / panels
-        cum = np.zeros((panels * m, panels * m))
-        for p in range(panels):
-            rows = slice(p * m, (p + 1) * m)
-            cum[rows, rows] = cm / panels
-            cum[rows, : p * m] = np.tile(wm, p)[None, :] / panels
         j = np.arange(1, self.modes + 1)
         object.__setattr__(self, "panels", panels)
         object.__setattr__(self, "panel_nodes", m)
         object.__setattr__(self, "tau", tau)
         object.__setattr__(self, "weights", w)
         object.__setattr__(self, "basis", np.sin(np.pi * np.outer(tau, j)))
-        object.__setattr__(self, "cumulative", cum)
         object.__setattr__(self, "j2", (np.pi * j) ** 2 / 2.0)
 
     # The symbolic methods below take and return CasADi column vectors.
@@ -103,7 +95,7 @@ class SineRegion:
         return length * ca.dot(self.weights, values)
 
     def cumulate(self, values):
-        """Integral over tau from 0 to each node (``cumulative @ values``), panel-wise: the local
+        """Integral over tau from 0 to each node of a function sampled there, panel-wise: the local
         spectral integral plus the sum of the panels before (cheap to differentiate)."""
         m, panels = self.panel_nodes, self.panels
         cm = integration_matrix(m) / panels

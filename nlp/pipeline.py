@@ -15,14 +15,10 @@ import pandas as pd
 
 from . import phases, plots
 from .case import Case
-from .continuation import COLUMNS, SHAPE_COLUMNS
+from .continuation import COLUMNS, SHAPE_COLUMNS, symmetry_window
 from .execute import ProfileResult, run_sweep
 from .store import write_csv_atomic
 from .units import energy_kBT_per_nm
-
-#: Extra figures a case may ask for (``figures:``), besides the defaults.
-FIGURES = ("profiles", "shapes", "energy", "phase_diagram", "coexistence", "phase_map",
-           "rigid_wrapping", "orientation", "same_area")
 
 
 def _thin(shapes: pd.DataFrame, every: int = 2, decimals: int = 5) -> pd.DataFrame:
@@ -60,10 +56,8 @@ def _symmetry_windows(profiles: pd.DataFrame) -> pd.DataFrame:
     """First and last f where the lowest branch is asymmetric (elastic) or tilted (rigid)."""
     rows = []
     for (v, k, s), g in profiles.groupby(["v", "k", "sigma"], dropna=False, sort=False):
-        low = g[g["lowest"] & g["branch"].isin(["asymmetric", "tilted"])]
-        rows.append({"v": v, "k": k, "sigma": s,
-                     "f_asym_start": low["f"].min() if len(low) else math.nan,
-                     "f_asym_end": low["f"].max() if len(low) else math.nan})
+        start, end = symmetry_window(g) or (math.nan, math.nan)
+        rows.append({"v": v, "k": k, "sigma": s, "f_asym_start": start, "f_asym_end": end})
     return pd.DataFrame(rows)
 
 

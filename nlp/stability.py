@@ -13,17 +13,13 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .state import Numerics, State, _kind, _params, problem, shape_of
+from .state import Numerics, State, _bounds, _kind, _params, problem, shape_of
 
 
 def _free(prob) -> np.ndarray:
-    """Mask of the variables the full NLP may move (the fixed outer lengths or far angles are
-    held by their bounds)."""
-    fixed = ("len_L", "len_R") if prob.numerics.outer == "tail" else ("beta_L", "beta_R")
-    free = np.ones(prob.n_w, dtype=bool)
-    for name in fixed:
-        free[prob.layout[name]] = False
-    return free
+    """Mask of the variables the full NLP may move (not held by equal bounds)."""
+    lo, hi = _bounds(prob)
+    return lo < hi
 
 
 @lru_cache(maxsize=16)

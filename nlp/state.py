@@ -245,15 +245,13 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
         g_eq.append(x_r + reg.integral(c1, l1))
         if not symmetric:
             g_eq.append(z_r + reg.integral(s1, l1))
-        x3, z3 = reg.positions(c3, s3, l3)
         x1, z1 = reg.positions(c1, s1, l1)
         x1, z1 = x1 + x_r, z1 + z_r
         if area:
             # A = closed integral of x dz (equal to (1/2)(x dz - z dx) on a closed curve, which
-            # the closure rows ensure): half the dense position products of the symmetric form
-            xa3 = l3 * reg.cumulate(c3)
-            xa1 = x_r + l1 * reg.cumulate(c1)
-            a_tot = reg.integral(xa3 * s3, l3) + reg.integral(xa1 * s1, l1)
+            # the closure rows ensure): x positions only
+            x3 = l3 * reg.cumulate(c3)
+            a_tot = reg.integral(x3 * s3, l3) + reg.integral(x1 * s1, l1)
             g_eq.append(a_tot - math.pi * v)
         # particle nodes facing the outer membrane: region 1
         part_x, part_z, part_psi = x1, z1, psi1
@@ -459,7 +457,7 @@ def _cold_guess(prob: Problem, shape: FreeShape, sigma: float, f: float, s_c: fl
     return x
 
 
-def _bounds(prob: Problem, f: float) -> tuple[np.ndarray, np.ndarray]:
+def _bounds(prob: Problem) -> tuple[np.ndarray, np.ndarray]:
     """Bounds on the reduced variables: fixed lengths (tail) or fixed far angles (paper)."""
     lay, num = prob.layout, prob.numerics
     lo = np.full(_size(lay), -np.inf)
@@ -538,7 +536,7 @@ def _solve(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f:
            s_c: float, x_full: np.ndarray, lam_g: np.ndarray | None,
            assignment: dict) -> State:
     """One Ipopt solve from a full-variable starting point."""
-    lbx, ubx = _bounds(prob, f)
+    lbx, ubx = _bounds(prob)
     p = _params(prob, particle, shape, sigma, f, s_c, assignment)
     lbg, ubg = np.zeros(prob.n_g), np.zeros(prob.n_g)
     if prob.contact:
