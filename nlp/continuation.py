@@ -34,7 +34,16 @@ from . import geometry
 from .free_shape import lobe_point
 from .particle import Particle
 from .stability import symmetric_state_unstable
-from .state import Numerics, State, _kind, _layout, shape_of, solve_state
+from .state import (
+    Numerics,
+    State,
+    _kind,
+    _layout,
+    mirrored_assignment,
+    problem,
+    shape_of,
+    solve_state,
+)
 from .validation import check_tension
 
 #: Full wrapping is located to this accuracy in f.
@@ -197,7 +206,14 @@ def _seed_asymmetric(solve: _Solver, sym: State) -> tuple[State | None, bool]:
         x[lay["alpha_R"]] += SEED
     else:
         x[lay["s0"]] += SEED
-    st = solve(sym.f, _copy_with(sym, x), symmetric=False, center=sym.contact_center)
+    guess = _copy_with(sym, x)
+    if sym.assignment:
+        # start with the non-penetration rows of the symmetric state on both sides: without
+        # them the seed crosses the particle and the contact solve restarts from far away
+        prob = problem(*_kind(sym.particle), False, sym.numerics, True)
+        guess = replace(guess, symmetric=False, lam_g=None,
+                        assignment=mirrored_assignment(prob, sym.assignment))
+    st = solve(sym.f, guess, symmetric=False, center=sym.contact_center)
     if st.converged and st.asymmetry > ASYM_TOL and st.dE_el < sym.dE_el - 1e-9:
         return st, False
     return None, bool(st.converged and st.dE_el < sym.dE_el - 1e-3)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from matplotlib.path import Path
@@ -46,9 +47,17 @@ def trace(psi: np.ndarray, length: float, start=(0.0, 0.0)) -> np.ndarray:
 
 def sine_samples(psi0: float, psil: float, amps: np.ndarray, n: int = SAMPLES) -> np.ndarray:
     """psi0 + (psil - psi0) tau + sum a_j sin(pi j tau) on a uniform grid of n points."""
+    tau, basis = _sine_basis(n, len(amps))
+    return psi0 + (psil - psi0) * tau + basis @ amps
+
+
+@lru_cache(maxsize=8)
+def _sine_basis(n: int, modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """The uniform grid tau (n points, ends included) and sin(pi j tau), j = 1..modes."""
     tau = np.linspace(0.0, 1.0, n)
-    j = np.arange(1, len(amps) + 1)
-    return psi0 + (psil - psi0) * tau + np.sin(np.pi * np.outer(tau, j)) @ amps
+    basis = np.sin(np.pi * np.outer(tau, np.arange(1, modes + 1)))
+    tau.flags.writeable = basis.flags.writeable = False
+    return tau, basis
 
 
 def tail_angle(beta: float, sigma: float, t: np.ndarray) -> np.ndarray:
@@ -126,8 +135,13 @@ def outer_pieces(parts: dict, edge_gap: float = 0.0) -> tuple[np.ndarray, np.nda
 
 def depth_inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Depth (distance to the boundary) of points inside a closed polygon; 0 outside."""
-    inside = Path(polygon).contains_points(points)
     depth = np.zeros(len(points))
+    lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+    boxed = np.flatnonzero(((points >= lo) & (points <= hi)).all(axis=1))
+    if not len(boxed):
+        return depth
+    inside = np.zeros(len(points), dtype=bool)
+    inside[boxed] = Path(polygon).contains_points(points[boxed])
     if inside.any():
         depth[inside] = distance_to_polyline(points[inside], polygon)
     return depth

@@ -13,7 +13,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .state import Numerics, State, _bounds, _kind, _params, problem, shape_of
+from .state import Numerics, State, _bounds, _kind, _params, mirrored_assignment, problem, shape_of
 
 
 def _free(prob) -> np.ndarray:
@@ -39,25 +39,11 @@ def _antisymmetric_basis(kind: str, area: bool, numerics: Numerics) -> np.ndarra
     return basis
 
 
-@lru_cache(maxsize=16)
-def _curvature_functions(kind: str, area: bool, numerics: Numerics,
-                         contact: bool) -> tuple[ca.Function, ...]:
-    """Gradient of the energy, constraint Jacobian, and the Lagrangian Hessian of the full NLP
-    in the antisymmetric directions (``_antisymmetric_basis``): half the AD directions."""
-    prob = problem(kind, area, False, numerics, contact)
-    basis = _antisymmetric_basis(kind, area, numerics)
-    w = ca.MX.sym("w", prob.n_w)
-    u = ca.MX.sym("u", basis.shape[1])
-    p = ca.MX.sym("p", prob.n_p)
-    lam = ca.MX.sym("lam", prob.n_g)
-    energy = prob.objective(w, p)
-    g = prob.constraints(w, p)
-    moved = w + ca.mtimes(basis, u)
-    lagrangian = prob.objective(moved, p) + ca.dot(lam, prob.constraints(moved, p))
-    return (ca.Function("energy_grad", [w, p], [ca.gradient(energy, w)]),
-            ca.Function("constraint_jac", [w, p], [ca.jacobian(g, w)]),
-            ca.Function("antisymmetric_hess", [w, u, p, lam],
-                        [ca.hessian(lagrangian, u)[0]]))
+def _derivatives(prob) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """The full NLP's gradient, constraint Jacobian and (upper-triangular) Lagrangian Hessian,
+    the very Functions its Ipopt solver evaluates (built with it: no extra graph)."""
+    return tuple(prob.solver.get_function(name)
+                 for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"))
 
 
 def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
@@ -75,11 +61,8 @@ def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     shape, w = shape_of(particle), state.x_full
     assignment, binding = {}, np.zeros(0, dtype=bool)
     if state.assignment:
-        left = state.assignment["L"]
-        q = len(problem(kind, area, False, num, True).region.tau)
-        right = np.where(left >= 0, q - 1 - left, -1)           # mirror image: tau -> 1 - tau
-        assignment = {"L": left, "R": right}
         prob = problem(kind, area, False, num, True)
+        assignment = mirrored_assignment(prob, state.assignment)
         p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
                     assignment)
         gap = np.array(prob.constraints(w, p)).ravel()[prob.g_contact]
@@ -87,26 +70,28 @@ def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
         binding = assigned & (gap < 1e-7)       # assigned and touching
     contact = bool(binding.any())               # else the plain problem's (cheaper) Hessian
     prob = problem(kind, area, False, num, contact)
-    grad, jac, hess = _curvature_functions(kind, area, num, contact)
+    grad, jac, hess = _derivatives(prob)
     p = _params(prob, particle, shape, state.sigma, state.f, state.contact_center or 0.0,
                 assignment if contact else {})
     active = np.ones(prob.n_g, dtype=bool)
     if contact:
         active[prob.g_contact] = binding
-    j = np.array(jac(w, p)).reshape(prob.n_g, prob.n_w)[active]
+    j = np.array(jac(w, p)[1]).reshape(prob.n_g, prob.n_w)[active]
     lam = np.zeros(prob.n_g)
     if active.any():
-        lam[active] = -np.linalg.lstsq(j.T, np.array(grad(w, p)).ravel(), rcond=None)[0]
+        lam[active] = -np.linalg.lstsq(j.T, np.array(grad(w, p)[1]).ravel(), rcond=None)[0]
+    upper = np.array(hess(w, p, 1.0, lam))
+    upper[np.abs(upper) < 1e-150] = 0.0     # denormals make the BLAS calls 100x slower
+    h_full = upper + np.triu(upper, 1).T
     basis = _antisymmetric_basis(kind, area, num)
-    h = np.array(hess(w, np.zeros(basis.shape[1]), p, lam))
-    h[np.abs(h) < 1e-150] = 0.0
+    h = basis.T @ h_full @ basis
     j = j @ basis                  # symmetric rows vanish here; z-closure and contact remain
     if len(j):
         _, sv, vt = np.linalg.svd(j)
         z = vt[int((sv > 1e-10 * max(sv.max(), 1.0)).sum()):].T
     else:
         z = np.eye(h.shape[0])
-    z[np.abs(z) < 1e-150] = 0.0            # denormals make the BLAS calls 100x slower
+    z[np.abs(z) < 1e-150] = 0.0
     reduced = z.T @ h @ z
     reduced[np.abs(reduced) < 1e-150] = 0.0
     try:

@@ -133,6 +133,8 @@ class Problem:
     n_p: int
     region: SineRegion = field(repr=False)
     node_xy: ca.Function = field(repr=False)  # (w, p) -> membrane L, R and particle nodes
+    lbx: np.ndarray = field(repr=False)       # bounds on w (read-only; see _reduced_bounds)
+    ubx: np.ndarray = field(repr=False)
 
 
 def _param_layout(n_nodes: int, contact: bool) -> dict[str, slice]:
@@ -329,7 +331,7 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
     return Problem(kind, area, symmetric, numerics, solver, constraints, objective, expand,
                    reduce, lay,
                    int(w.numel()), int(g.numel()), slice(n_eq, int(g.numel())), contact, n_p, reg,
-                   node_xy)
+                   node_xy, *_reduced_bounds(lay, numerics, reduce))
 
 
 # ----------------------------------------------------------------------------- the State
@@ -459,7 +461,11 @@ def _cold_guess(prob: Problem, shape: FreeShape, sigma: float, f: float, s_c: fl
 
 def _bounds(prob: Problem) -> tuple[np.ndarray, np.ndarray]:
     """Bounds on the reduced variables: fixed lengths (tail) or fixed far angles (paper)."""
-    lay, num = prob.layout, prob.numerics
+    return prob.lbx, prob.ubx
+
+
+def _reduced_bounds(lay: dict[str, slice], num: Numerics,
+                    reduce: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     lo = np.full(_size(lay), -np.inf)
     hi = np.full(_size(lay), np.inf)
     if num.outer == "tail":
@@ -471,9 +477,9 @@ def _bounds(prob: Problem) -> tuple[np.ndarray, np.ndarray]:
         for name in ("len_L", "len_R"):
             lo[lay[name]] = 0.5 * num.projection
     # map to reduced variables (the selection picks primary copies)
-    sel = prob.reduce
-    lo_w = np.array([lo[np.argmax(r)] for r in sel])
-    hi_w = np.array([hi[np.argmax(r)] for r in sel])
+    pick = np.argmax(reduce, axis=1)
+    lo_w, hi_w = lo[pick], hi[pick]
+    lo_w.flags.writeable = hi_w.flags.writeable = False
     return lo_w, hi_w
 
 
@@ -658,6 +664,14 @@ def _assign(prob: Problem, state: State, keep: dict | None = None) -> dict:
             pairs[k] = (i_m, i_p)
         out[side] = pairs
     return out
+
+
+def mirrored_assignment(prob: Problem, assignment: dict) -> dict:
+    """The non-penetration pairs of a symmetric state (left side only) for the full NLP
+    ``prob``: the left pairs and their mirror images on the right (tau -> 1 - tau)."""
+    left = assignment["L"]
+    q = len(prob.region.tau)
+    return {"L": left, "R": np.where(left >= 0, q - 1 - left, -1)}
 
 
 def _binding_pairs(prob: Problem, state: State, assignment: dict) -> dict:
