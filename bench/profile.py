@@ -1,9 +1,10 @@
 """Profile benchmark: whole energy profiles dE_el(f) with all branches, to full wrapping.
 
 An elastic profile (v = 0.8, k = 1, sigma-bar = 1) and a rigid one (v = 0.8, k = inf,
-sigma-bar = 1), f_step = 0.01, branches="auto", at modes = 20, 40 (3 runs each, medians) and 80
-(1 run). Each run starts with empty solver caches, so it includes building its NLPs (symmetric,
-full and, where the membrane touches the particle, the non-penetration variants).
+sigma-bar = 1), f_step = 0.01, branches="auto", at modes = 20, 40 and 80 (3 runs each,
+medians), each after one run from empty solver caches, which includes building
+its NLPs (symmetric, full and, where the membrane touches the particle, the non-penetration
+variants).
 
 Counts come from wrapping two private functions for the duration of a run (nothing in nlp/ is
 changed): ``nlp.continuation.solve_state`` (states attempted by the continuation) and
@@ -11,7 +12,7 @@ changed): ``nlp.continuation.solve_state`` (states attempted by the continuation
 Writes the section "Profiles" of bench/README.md.
 
 Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/profile.py [--modes 20 40 80] [--repeats 3]
-[--no-readme]``; modes 80 takes about a minute per profile.
+[--no-readme]``; about a minute in all.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import time
 import warnings
 
 import nlp
+import nlp.stability
 from nlp import continuation as ncont
 from nlp import state as nstate
 
@@ -36,8 +38,17 @@ F_STEP = 0.01
 TIMED = {"touch": (ncont, "_touching"), "stability": (ncont, "symmetric_state_unstable")}
 
 
-def run_profile(particle: nlp.Particle, modes: int) -> dict:
-    """One profile from empty caches, with its counters and a time breakdown."""
+def clear_caches() -> None:
+    """Forget every built NLP (and what is derived from one), as in a new process."""
+    nstate.problem.cache_clear()
+    basis = getattr(nlp.stability, "_antisymmetric_basis", None)
+    if basis is not None and hasattr(basis, "cache_clear"):
+        basis.cache_clear()
+
+
+def run_profile(particle: nlp.Particle, modes: int, fresh: bool) -> dict:
+    """One profile with its counters and a time breakdown; ``fresh``: from empty caches (so
+    it includes building the NLPs), else with the NLPs of an earlier run (as in a sweep)."""
     count = {"calls": 0, "failed": 0, "builds": 0, "t_build": 0.0}
     for kind in ("free", "contact"):       # Ipopt solves without / with non-penetration rows
         count.update({f"n_{kind}": 0, f"it_{kind}": 0, f"t_{kind}": 0.0, f"dec_{kind}": 0.0,
@@ -96,12 +107,16 @@ def run_profile(particle: nlp.Particle, modes: int) -> dict:
     saved = {key: getattr(mod, attr) for key, (mod, attr) in hooks.items()}
 
     def install(fns: dict, timed: dict) -> None:
-        nstate._solve, nstate._decode, nstate.problem = fns["solve"], fns["decode"], fns["problem"]
+        nstate._solve, nstate._decode = fns["solve"], fns["decode"]
+        for mod in (nstate, ncont, nlp.stability):     # every module that calls problem()
+            if hasattr(mod, "problem"):
+                mod.problem = fns["problem"]
         ncont.solve_state = fns["solve_state"]
         for key, (mod, attr) in hooks.items():
             setattr(mod, attr, timed[key])
 
-    orig["problem"].cache_clear()
+    if fresh:
+        clear_caches()
     install({"solve": solve, "decode": decode, "problem": problem, "solve_state": solve_state},
             {key: timer(key, fn) for key, fn in saved.items()})
     try:
@@ -128,32 +143,37 @@ def run_profile(particle: nlp.Particle, modes: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--modes", type=int, nargs="*", default=list(C.MODES))
-    ap.add_argument("--repeats", type=int, default=3, help="runs at modes < 80")
+    ap.add_argument("--repeats", type=int, default=3, help="runs with the solvers built")
     ap.add_argument("--no-readme", action="store_true")
     args = ap.parse_args()
     info = C.machine()
     results = []
     for modes in args.modes:
         for name, particle in CASES.items():
-            runs = [run_profile(particle, modes) for _ in range(args.repeats if modes < 80
-                                                                else 1)]
+            first = run_profile(particle, modes, fresh=True)
+            runs = [run_profile(particle, modes, fresh=False) for _ in range(args.repeats)]
             walls = [x["wall"] for x in runs]
             # report the median run itself, so counts and time breakdown add up to its wall
             r = dict(sorted(runs, key=lambda x: x["wall"])[(len(runs) - 1) // 2])
-            r.update(case=name, modes=modes, n_runs=len(runs), walls=walls)
+            r.update(case=name, modes=modes, n_runs=len(runs), walls=walls,
+                     wall_fresh=first["wall"], build_fresh=first["t_build"],
+                     builds_fresh=first["builds"])
             results.append(r)
-            print(f"{name:7s} modes {modes:3d}: {r['wall']:.1f} s (runs: "
-                  f"{', '.join(f'{w:.1f}' for w in r['walls'])}), {r['rows']} rows, "
+            print(f"{name:7s} modes {modes:3d}: {r['wall']:.2f} s solvers built (runs: "
+                  f"{', '.join(f'{w:.2f}' for w in r['walls'])}), {first['wall']:.2f} s from "
+                  f"empty caches, {r['rows']} rows, "
                   f"{r['calls']} solve_state, {r['ipopt']} Ipopt solves "
                   f"({r['contact']} with contact rows), f_full {r['f_full']}", flush=True)
-    main_rows = [[r["case"], r["modes"], f"{r['wall']:.1f}", r["n_runs"], r["rows"],
-                  r["calls"], r["failed"], f"{r['ipopt']} ({r['contact']})", r["iters"],
-                  C.ms(r["solve_s_median"]), f"{r['solve_s_sum']:.1f}", f"{r['t_solve']:.1f}",
-                  f"{r['t_build']:.1f} ({r['builds']})"] for r in results]
+    main_rows = [[r["case"], r["modes"], f"{r['wall']:.2f}", r["n_runs"],
+                  f"{r['wall_fresh']:.2f}", f"{r['build_fresh']:.2f} ({r['builds_fresh']})",
+                  r["rows"], r["calls"], r["failed"], f"{r['ipopt']} ({r['contact']})",
+                  r["iters"], C.ms(r["solve_s_median"]), f"{r['solve_s_sum']:.2f}",
+                  f"{r['t_solve']:.2f}"] for r in results]
     main_table = C.md_table(
-        ["profile", "modes", "wall s", "runs", "rows", "solve_state calls", "not converged",
+        ["profile", "modes", "wall s (solvers built)", "runs", "wall s (empty caches)",
+         "of which builds s (NLPs)", "rows", "solve_state calls", "not converged",
          "Ipopt solves (contact)", "Ipopt it", "median solve_s ms", "sum solve_s (rows) s",
-         "in _solve s", "build s (NLPs)"], main_rows)
+         "in _solve s"], main_rows)
     branch_rows = []
     for r in results:
         for b, why in r["stops"].items():
@@ -165,28 +185,28 @@ def main() -> None:
     for r in results:
         ip = {k: r[f"t_{k}"] - r[f"dec_{k}"] for k in ("free", "contact")}
         extra = sum(r.get(f"t_{key}", 0.0) for key in TIMED)
-        rest = r["wall"] - r["t_solve"] - r["t_build"] - extra
-        split_rows.append([r["case"], r["modes"], f"{r['wall']:.1f}",
-                           f"{ip['free']:.1f} ({r['n_free']} / {r['it_free']})",
-                           f"{ip['contact']:.1f} ({r['n_contact']} / {r['it_contact']})",
+        rest = r["wall"] - r["t_solve"] - extra
+        split_rows.append([r["case"], r["modes"], f"{r['wall']:.2f}",
+                           f"{ip['free']:.2f} ({r['n_free']} / {r['it_free']})",
+                           f"{ip['contact']:.2f} ({r['n_contact']} / {r['it_contact']})",
                            C.ms(r["t_contact"] / max(r["n_contact"], 1), 1),
                            C.ms(r["t_free"] / max(r["n_free"], 1), 1),
                            f"{r['hess_free'] / max(ip['free'], 1e-12):.0%} / "
                            f"{r['hess_contact'] / max(ip['contact'], 1e-12):.0%}",
-                           f"{r['dec_free'] + r['dec_contact']:.1f}",
-                           *[f"{r[f't_{key}']:.1f} ({r[f'n_{key}']})" if key in r["hooks"]
+                           f"{r['dec_free'] + r['dec_contact']:.2f}",
+                           *[f"{r[f't_{key}']:.2f} ({r[f'n_{key}']})" if key in r["hooks"]
                              else "n/a" for key in TIMED],
-                           f"{r['t_build']:.1f}", f"{rest:.1f}"])
+                           f"{rest:.2f}"])
     split = C.md_table(["profile", "modes", "wall s", "Ipopt, plain NLP s (solves / it)",
                         "Ipopt, contact NLP s (solves / it)", "ms per contact solve",
                         "ms per plain solve", "hess_l share plain / contact", "decode s",
-                        "_touching s (calls)", "stability test s (calls)", "builds s",
-                        "rest s"], split_rows)
+                        "_touching s (calls)", "stability test s (calls)", "rest s"],
+                       split_rows)
     growth_rows = []
     base = {r["case"]: r for r in results if r["modes"] == min(args.modes)}
     for r in results:
         b = base[r["case"]]
-        growth_rows.append([r["case"], r["modes"], f"{r['wall']:.1f}",
+        growth_rows.append([r["case"], r["modes"], f"{r['wall']:.2f}",
                             f"{r['wall'] / b['wall']:.1f}", C.ms(r["solve_s_median"]),
                             f"{r['solve_s_median'] / b['solve_s_median']:.1f}",
                             C.ms(r["t_solve"] / max(r["iters"], 1), 2),
@@ -205,15 +225,17 @@ def main() -> None:
     warned = sorted({f"- {r['case']}, modes {r['modes']}: {w}" for r in results
                      for w in r["warnings"]})
     warned_md = "\n".join(warned) if warned else "none."
-    walls_md = "; ".join(f"{r['case']} {r['modes']}: " + ", ".join(f"{w:.1f}" for w in r["walls"])
-                         for r in results)
+    walls_md = "; ".join(f"{r['case']} {r['modes']}: " + ", ".join(f"{w:.2f}" for w in r["walls"])
+                         + f" (empty caches: {r['wall_fresh']:.2f})" for r in results)
     print("warnings:", warned_md)
     text = f"""
 Measured by `bench/profile.py`: `nlp.continuation.energy_profile(particle, σ̄ = 1,
 f_step = {F_STEP}, numerics=Numerics(modes=...))`, all branches (`branches="auto"`), to full
-wrapping; elastic = v = 0.8, k = 1; rigid = v = 0.8, k = ∞. Each run starts from empty solver
-caches (so it includes the NLP builds); each line is the median run (by wall time) of "runs"
-(the walls of all runs are listed below the tables).
+wrapping; elastic = v = 0.8, k = 1; rigid = v = 0.8, k = ∞. For each profile one run from
+empty solver caches (**empty caches**: what the first profile of a new process costs, NLP
+builds included), then "runs" runs with the NLPs built (**solvers built**: what every further
+profile of a sweep costs, since each worker builds its solvers once); each line and the time
+breakdowns are the median of the latter (by wall time; all walls are listed below the tables).
 
 {C.machine_md(info)}
 
@@ -229,7 +251,7 @@ caches (so it includes the NLP builds); each line is the median run (by wall tim
 - **median solve_s**: the median `solve_s` column of the table (per accepted state, including
   its decoding and geometric checks); **sum solve_s (rows)**: its sum; **in _solve**: the time
   of all Ipopt solves incl. decoding (rejected, seed and bisection states too); **build**: the
-  time spent building NLPs (number built).
+  time spent building NLPs in the empty-cache run (number built).
 
 Where the time of a profile goes (wall-clock seconds of the whole run; solves / Ipopt
 iterations in parentheses). "Ipopt" = `nlp.state._solve` minus its `_decode` (so it includes
@@ -240,8 +262,8 @@ share of the Ipopt time;
 **decode** = `nlp.state._decode` (geometry assembly and the membrane-crossing check);
 **_touching** = the continuation's "membranes touch" test for full wrapping; **stability
 test** = `symmetric_state_unstable` (the second-order test of a symmetric state against the
-full NLP's Hessian, incl. building its CasADi functions once; "n/a" if the installed nlp has
-none); **rest** = wall minus all of these (guesses, predictor, tables, shapes):
+full NLP's Hessian; "n/a" if the installed nlp has none); **rest** = wall minus all of these
+(guesses, predictor, tables, shapes). NLP builds are in the empty-cache run only (first table):
 
 {split}
 

@@ -54,6 +54,8 @@ MIN_STEP = 1.0 / 1024
 ASYM_TOL = 1e-3
 #: Size of the antisymmetric seed perturbation (rad).
 SEED = 0.05
+#: Degree of the polynomial predictor along a branch (1 = secant).
+PREDICTOR_ORDER = 2
 
 COLUMNS = ["v", "k", "sigma", "f", "branch", "lowest", "dE_el", "gamma_eq", "asymmetry",
            "tilt_deg", "psi_left", "psi_right", "full_wrap", "converged", "residual",
@@ -104,13 +106,24 @@ def _jumped(a: State, b: State, df: float) -> bool:
             or abs(b.asymmetry - a.asymmetry) > 0.2)
 
 
-def _predict(prev: State, prev2: State | None, f_new: float) -> State:
-    """Secant predictor: extrapolate the variables of the last two states to f_new."""
-    if prev2 is None or prev2.symmetric != prev.symmetric or prev2.f == prev.f:
+def _predict(history: tuple[State, ...], f_new: float) -> State:
+    """Polynomial predictor: extrapolate the variables of the last (up to) ``PREDICTOR_ORDER``
+    + 1 states of the same kind (symmetric or not) to f_new (Lagrange form)."""
+    prev = history[-1]
+    pts = [prev]
+    for st in reversed(history[:-1]):
+        if st.symmetric != prev.symmetric or any(abs(st.f - q.f) < 1e-12 for q in pts):
+            break
+        pts.append(st)
+        if len(pts) > PREDICTOR_ORDER:
+            break
+    if len(pts) == 1:
         return prev
-    t = (f_new - prev.f) / (prev.f - prev2.f)
-    guess = _copy_with(prev, prev.x_full + t * (prev.x_full - prev2.x_full))
-    return guess
+    x = np.zeros_like(prev.x_full)
+    for i, a in enumerate(pts):
+        weight = math.prod((f_new - b.f) / (a.f - b.f) for j, b in enumerate(pts) if j != i)
+        x += weight * a.x_full
+    return _copy_with(prev, x)
 
 
 def _copy_with(state: State, x_full: np.ndarray) -> State:
@@ -129,29 +142,30 @@ class _Solver:
                            contact_center=center, numerics=self.numerics)
 
 
-def _step(solve: _Solver, prev: State, prev2: State | None, f_to: float, symmetric: bool,
-          accept: Callable[[State], bool]) -> tuple[State | None, State | None, bool]:
-    """Advance from ``prev`` to ``f_to`` with adaptive sub-steps.
+def _step(solve: _Solver, history: tuple[State, ...], f_to: float, symmetric: bool,
+          accept: Callable[[State], bool]) -> tuple[State | None, tuple[State, ...], bool]:
+    """Advance from ``history[-1]`` to ``f_to`` with adaptive sub-steps.
 
-    Returns (state at f_to or None, the last accepted state, ended): ``ended`` is True when a
-    converged state fails ``accept`` (the branch has merged into another one)."""
-    f0 = prev.f
+    Returns (state at f_to or None, the recent accepted states ending with it, ended):
+    ``ended`` is True when a converged state fails ``accept`` (the branch has merged into
+    another one)."""
+    f0 = history[-1].f
     h = f_to - f0
-    cur, before = prev, prev2
-    while abs(f_to - cur.f) > 1e-12:
+    while abs(f_to - history[-1].f) > 1e-12:
+        cur = history[-1]
         target = cur.f + h if abs(h) < abs(f_to - cur.f) else f_to
-        st = solve(target, _predict(cur, before, target), symmetric=symmetric,
+        st = solve(target, _predict(history, target), symmetric=symmetric,
                    center=cur.contact_center)
         if st.converged and not accept(st):
-            return None, cur, True
+            return None, history, True
         if st.converged and not _jumped(cur, st, abs(target - cur.f)):
-            before, cur = cur, st
+            history = (*history[-PREDICTOR_ORDER:], st)
             h = math.copysign(min(abs(h) * 2.0, abs(f_to - f0)), h)
             continue
         h /= 2.0
         if abs(h) < MIN_STEP:
-            return None, cur, False
-    return cur, before, False
+            return None, history, False
+    return history[-1], history, False
 
 
 def _bisect_full(solve: _Solver, lo: State, hi_f: float, symmetric: bool) -> State:
@@ -171,11 +185,13 @@ def _follow(solve: _Solver, branch: Branch, grid: np.ndarray, k0: int, start: St
             accept: Callable[[State], bool] = lambda s: True) -> None:
     """Continue ``branch`` from grid index k0 (state ``start``) forward (+1) or backward (-1),
     until full wrapping, the end of the grid, a grid point already on the branch, or its end."""
-    prev, prev2 = start, None
+    history: tuple[State, ...] = (start,)
     k = k0 + direction
     way = "forward" if direction > 0 else "backward"
     while 0 <= k < len(grid) and k not in branch.states:
-        st, last, ended = _step(solve, prev, prev2, float(grid[k]), symmetric, accept)
+        prev = history[-1]
+        st, history, ended = _step(solve, history, float(grid[k]), symmetric, accept)
+        last = history[-1]
         if st is not None and direction > 0 and _touching(st):
             branch.full = _bisect_full(solve, prev, float(grid[k]), symmetric)
             branch.stop = "full wrapping"
@@ -190,7 +206,6 @@ def _follow(solve: _Solver, branch: Branch, grid: np.ndarray, k0: int, start: St
                 branch.stop = f"solver failed near f = {last.f:.4f} ({way} continuation)"
             return
         branch.states[k] = st
-        prev2, prev = prev, st
         k += direction
     if not 0 <= k < len(grid):
         branch.stop = branch.stop or "end of f range"
