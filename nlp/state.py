@@ -47,6 +47,7 @@ import numpy as np
 from . import geometry
 from .fourier import SineRegion
 from .free_shape import FreeShape, ellipse_shape, free_shape
+from .hessian import ElasticHessian
 from .particle import Particle
 from .validation import check_modes, check_tension, check_wrapping_degree
 
@@ -72,6 +73,9 @@ class Numerics:
         outer: ``"tail"`` or ``"paper"`` (module docstring).
         outer_length: length of each Fourier near segment for ``outer="tail"`` (a).
         projection: horizontal projection of each outer membrane for ``outer="paper"`` (a).
+        hessian: ``"analytic"`` (default): the Lagrangian Hessian in closed form
+            (:mod:`nlp.hessian`) where available (elastic, ``outer="tail"``, no
+            non-penetration rows), else CasADi's; ``"casadi"``: always CasADi's.
     """
 
     modes: int = 80
@@ -79,6 +83,7 @@ class Numerics:
     outer: str = "tail"
     outer_length: float = 3.0
     projection: float = 20.0
+    hessian: str = "analytic"
 
     def __post_init__(self) -> None:
         check_modes(self.modes)
@@ -89,6 +94,8 @@ class Numerics:
             object.__setattr__(self, "nodes", nodes)
         if self.outer not in ("tail", "paper"):
             raise ValueError(f"outer must be 'tail' or 'paper', got {self.outer!r}")
+        if self.hessian not in ("analytic", "casadi"):
+            raise ValueError(f"hessian must be 'analytic' or 'casadi', got {self.hessian!r}")
         if not self.outer_length > 0 or not self.projection > 0:
             raise ValueError("outer_length and projection must be > 0")
 
@@ -135,6 +142,7 @@ class Problem:
     node_xy: ca.Function = field(repr=False)  # (w, p) -> membrane L, R and particle nodes
     lbx: np.ndarray = field(repr=False)       # bounds on w (read-only; see _reduced_bounds)
     ubx: np.ndarray = field(repr=False)
+    hessian: object = field(default=None, repr=False, compare=False)  # keeps a callback alive
 
 
 def _param_layout(n_nodes: int, contact: bool) -> dict[str, slice]:
@@ -321,6 +329,22 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
             "max_iter": 150, "mu_strategy": "adaptive", "bound_relax_factor": 0.0,
         },
     }
+    hessian = None
+    if (numerics.hessian == "analytic" and kind == "elastic" and numerics.outer == "tail"
+            and not contact):
+        rows = {"x": 0}
+        if not symmetric:
+            rows["z"] = 1
+        if area:
+            rows["area"] = len(rows)
+        quad = {"3": (aR - aL) ** 2 + ca.dot(reg.j2, var["a3"] ** 2),
+                "1": (aL - aR) ** 2 + ca.dot(reg.j2, var["a1"] ** 2),
+                "L": (alpha_L - bL) ** 2 + ca.dot(reg.j2, var["mL"] ** 2),
+                "R": (bR - alpha_R) ** 2 + ca.dot(reg.j2, var["mR"] ** 2)}
+        hessian = ElasticHessian(f"hess_{int(area)}_{int(symmetric)}", w, n_p, play, reg,
+                                 {"3": psi3, "1": psi1, "L": psiL, "R": psiR}, quad,
+                                 (bL, bR), (lL, lR), rows, int(g.numel()))
+        opts["hess_lag"] = hessian
     solver = ca.nlpsol(f"state_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", "ipopt",
                        nlp, opts)
     constraints = ca.Function("g", [w, p], [g])
@@ -331,7 +355,7 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
     return Problem(kind, area, symmetric, numerics, solver, constraints, objective, expand,
                    reduce, lay,
                    int(w.numel()), int(g.numel()), slice(n_eq, int(g.numel())), contact, n_p, reg,
-                   node_xy, *_reduced_bounds(lay, numerics, reduce))
+                   node_xy, *_reduced_bounds(lay, numerics, reduce), hessian)
 
 
 # ----------------------------------------------------------------------------- the State
