@@ -12,9 +12,13 @@ with G_r a nodes x nodes matrix of the local terms (diagonal, plus the area's cu
 coupling C), Q_r the constant Hessians of the bending quadratic forms and b_r their
 coefficients. Evaluated with BLAS products it costs ~0.1-0.2 ms at modes = 80 against ~2 ms.
 
-Scope: elastic particle, ``outer="tail"``, no non-penetration rows (the rigid, paper-basis and
-contact variants keep CasADi's Hessian). The outer lengths are fixed by equal bounds there, so
-their rows and columns are left out (Ipopt treats fixed variables as parameters).
+A non-penetration row g = a sin(t) - b cos(t) (a, b: membrane node minus particle node, t: the
+particle's angle there) adds, since a and b are sums of l D_r . cos/sin(psi_r) over regions, a
+node-diagonal part mu D_r sin(psi_r - t) and a rank-two part in grad(t).
+
+Scope: elastic particle, ``outer="tail"`` (the rigid and paper-basis variants keep CasADi's
+Hessian). The outer lengths are fixed by equal bounds there, so their rows and columns are left
+out (Ipopt treats fixed variables as parameters).
 """
 
 from __future__ import annotations
@@ -47,15 +51,18 @@ class ElasticHessian(ca.Callback):
         beta: far-end angles (beta_L, beta_R) in ``w``; ``length``: outer lengths (len_L,
             len_R) in ``w``.
         rows: the constraint rows ``{"x", "z", "area"}`` present (indices into g), ``n_g``.
+        contact: for the non-penetration variant, ``slots`` (rows per side), ``sides``,
+            ``row0`` (first such row in g), and the parameter slices ``M``, ``P`` per side
+            of the one-hot membrane and particle node selections (see nlp.state).
     """
 
     def __init__(self, name: str, w: ca.MX, n_p: int, play: dict[str, slice], reg: SineRegion,
                  psi: dict[str, ca.MX], quad: dict[str, ca.MX], beta: tuple, length: tuple,
-                 rows: dict[str, int], n_g: int) -> None:
+                 rows: dict[str, int], n_g: int, contact: dict | None = None) -> None:
         ca.Callback.__init__(self)
         self.n_w, self.n_p, self.n_g = int(w.numel()), n_p, n_g
         self.i_f, self.i_k, self.i_sigma = (play[key].start for key in ("f", "k", "sigma"))
-        self.rows = rows
+        self.rows, self.contact = rows, contact
         self.weights = reg.weights
         v = ca.MX.sym("v", len(reg.tau))
         self.cumulate = np.array(ca.Function("C", [v], [ca.jacobian(reg.cumulate(v), v)])(
@@ -66,16 +73,31 @@ class ElasticHessian(ca.Callback):
             cols = np.flatnonzero(np.abs(jac).sum(axis=0) > 0)
             self.maps[r] = (cols, np.ascontiguousarray(jac[:, cols]),
                             _constant(ca.substitute(expr, w, ca.DM.zeros(self.n_w)), w).ravel())
+        # a region's bending form involves exactly the variables of its angles
         self.quad = {}
         for r, expr in quad.items():
             q = _constant(ca.hessian(expr, w)[0], w)
-            cols = np.flatnonzero(np.abs(q).sum(axis=0) > 0)
-            self.quad[r] = (cols, q[np.ix_(cols, cols)])
-        self.beta = [_constant(ca.jacobian(b, w), w).ravel() for b in beta]
+            cols = self.maps[r][0]
+            outside = q.copy()
+            outside[np.ix_(cols, cols)] = 0.0
+            if np.any(outside != 0.0):
+                raise ValueError(f"bending form of region {r} outside its angle's variables")
+            self.quad[r] = q[np.ix_(cols, cols)]
+        self.block = {r: np.ix_(cols, cols) for r, (cols, _, _) in self.maps.items()}
+        self.cross = np.ix_(self.maps["1"][0], self.maps["3"][0])
+        self.cross_t = np.ix_(self.maps["3"][0], self.maps["1"][0])
+        self.beta = []
+        for b in beta:
+            t = _constant(ca.jacobian(b, w), w).ravel()
+            i = int(np.flatnonzero(t)[0])
+            if np.count_nonzero(t) != 1:
+                raise ValueError("a far-end angle must be a single (signed) variable")
+            self.beta.append((i, float(t[i])))
         self.length = [_constant(ca.jacobian(b, w), w).ravel() for b in length]
         self.pattern = self._pattern()
         triplet = self.pattern.get_triplet()
-        self.flat = np.array(triplet[0]) + self.n_w * np.array(triplet[1])
+        # H is symmetric: the C-order index of (col, row) reads the same value as (row, col)
+        self.flat = np.array(triplet[1]) + self.n_w * np.array(triplet[0])
         self.construct(name, {})
 
     def _pattern(self) -> ca.Sparsity:
@@ -88,6 +110,13 @@ class ElasticHessian(ca.Callback):
             x = rng.uniform(-1.0, 1.0, self.n_w)
             for lv in self.length:
                 x[lv != 0] = 3.0                              # positive outer lengths
+            if self.contact is not None:                      # every slot assigned
+                q, slots = len(self.weights), self.contact["slots"]
+                for side in self.contact["sides"]:
+                    for key in ("M", "P"):
+                        sel = np.zeros((slots, q))
+                        sel[np.arange(slots), rng.integers(0, q, slots)] = 1.0
+                        p[self.contact[key][side]] = sel.ravel(order="F")
             mask |= self.hessian(x, p, 1.0, rng.uniform(0.5, 1.5, self.n_g)) != 0.0
         rows, cols = np.nonzero(np.triu(mask))
         return ca.Sparsity.triplet(self.n_w, self.n_w, rows.tolist(), cols.tolist())
@@ -118,7 +147,7 @@ class ElasticHessian(ca.Callback):
         h = self.hessian(np.frombuffer(arg[0], dtype=float), np.frombuffer(arg[1], dtype=float),
                          float(np.frombuffer(arg[2], dtype=float)[0]),
                          np.frombuffer(arg[3], dtype=float))
-        np.frombuffer(res[0], dtype=float)[:] = h.ravel(order="F").take(self.flat)
+        np.frombuffer(res[0], dtype=float)[:] = h.ravel().take(self.flat)
         return 0
 
     # -- the formula
@@ -135,43 +164,85 @@ class ElasticHessian(ca.Callback):
         trig = {}
         for r, (cols, jac, const) in self.maps.items():
             psi = jac @ x[cols] + const
-            trig[r] = (np.cos(psi), np.sin(psi))
-        (c3, s3), (c1, s1) = trig["3"], trig["1"]
-        (c_l, _), (c_r, _) = trig["L"], trig["R"]
-        x_r = l3 * (wq @ c3)
-        # second-derivative coefficients at the nodes (d2/dpsi2 of each term), per region
-        d3 = (lam_f * sigma / 2.0 - lam_x) * l3 * wq * c3 - lam_z * l3 * wq * s3
-        d1 = -lam_x * l1 * wq * c1 - lam_z * l1 * wq * s1
-        g3, g1 = d3, d1
+            trig[r] = (np.cos(psi), np.sin(psi), psi)
+        (c3, s3, _), (c1, s1, _) = trig["3"], trig["1"]
         h = np.zeros((self.n_w, self.n_w))
+        # second derivatives d2/dpsi2 of each term at the nodes (d), per region, and the
+        # node-node couplings of the area's cumulative x (dense)
+        d = {"3": (lam_f * sigma / 2.0 - lam_x) * l3 * wq * c3 - lam_z * l3 * wq * s3,
+             "1": -lam_x * l1 * wq * c1 - lam_z * l1 * wq * s1,
+             "L": lam_f * sigma / 2.0 * len_l * wq * trig["L"][0],
+             "R": lam_f * sigma / 2.0 * len_r * wq * trig["R"][0]}
+        dense = {}
         if lam_a != 0.0:
-            g3, g1 = np.diag(d3), np.diag(d1)
+            x_r = l3 * (wq @ c3)
             x3 = l3 * (cum @ c3)
             x1 = l1 * (cum @ c1) + x_r
             s1_int = l1 * (wq @ s1)
-            g3 += np.diag(lam_a * (-l3 * wq * s3 * x3 - l3 * l3 * c3 * (cum.T @ (wq * s3))
-                                   - s1_int * l3 * wq * c3))
-            g1 += np.diag(lam_a * (-l1 * wq * s1 * x1 - l1 * l1 * c1 * (cum.T @ (wq * s1))))
-            for g, c, s, length in ((g3, c3, s3, l3), (g1, c1, s1, l1)):
+            d["3"] = d["3"] + lam_a * (-l3 * wq * s3 * x3 - l3 * l3 * c3 * (cum.T @ (wq * s3))
+                                       - s1_int * l3 * wq * c3)
+            d["1"] = d["1"] + lam_a * (-l1 * wq * s1 * x1 - l1 * l1 * c1 * (cum.T @ (wq * s1)))
+            for r, c, s, length in (("3", c3, s3, l3), ("1", c1, s1, l1)):
                 m = lam_a * length * length * (wq * c)[:, None] * cum * (-s)[None, :]
-                g += m + m.T
+                dense[r] = m + m.T
             # x_r (region 3) enters region 1's positions: rank-two coupling
-            cols3, jac3, _ = self.maps["3"]
-            cols1, jac1, _ = self.maps["1"]
+            jac3, jac1 = self.maps["3"][1], self.maps["1"][1]
             u = l1 * (jac1.T @ (wq * c1))
             v = l3 * (jac3.T @ (-wq * s3))
-            h[np.ix_(cols1, cols3)] += lam_a * np.outer(u, v)
-            h[np.ix_(cols3, cols1)] += lam_a * np.outer(v, u)
-        d_l = lam_f * sigma / 2.0 * len_l * wq * c_l
-        d_r = lam_f * sigma / 2.0 * len_r * wq * c_r
-        for r, g in (("3", g3), ("1", g1), ("L", d_l), ("R", d_r)):
-            cols, jac, _ = self.maps[r]
-            gj = g[:, None] * jac if g.ndim == 1 else g @ jac
-            h[np.ix_(cols, cols)] += jac.T @ gj
+            h[self.cross] += lam_a * np.outer(u, v)
+            h[self.cross_t] += lam_a * np.outer(v, u)
+        if self.contact is not None:
+            self._add_contact(h, d, trig, p, lam_g, l1, l3, len_l, len_r)
         coef = {"3": (k + 1.0) / 2.0 / l3, "1": k / 2.0 / l1, "L": 0.5 / len_l, "R": 0.5 / len_r}
-        for r, (cols, q) in self.quad.items():
-            h[np.ix_(cols, cols)] += lam_f * coef[r] * q
-        for t in self.beta:
-            beta = float(t @ x)
-            h += lam_f * math.sqrt(2.0 * sigma) / 2.0 * math.cos(beta / 2.0) * np.outer(t, t)
+        for r, dr in d.items():
+            jac = self.maps[r][1]
+            gj = dr[:, None] * jac if r not in dense else (np.diag(dr) + dense[r]) @ jac
+            h[self.block[r]] += jac.T @ gj + (lam_f * coef[r]) * self.quad[r]
+        tail = lam_f * math.sqrt(2.0 * sigma) / 2.0
+        for i, sign in self.beta:
+            h[i, i] += tail * math.cos(sign * x[i] / 2.0)
         return h
+
+    def _add_contact(self, h: np.ndarray, d: dict, trig: dict, p: np.ndarray,
+                     lam_g: np.ndarray, l1: float, l3: float, len_l: float,
+                     len_r: float) -> None:
+        """Add mu_k * Hessian of each non-penetration row g_k = a sin(t) - b cos(t), with
+        (a, b) = membrane node i minus particle node j and t = psi_1 at j. Both a and b are
+        sums over regions of l D_r . (cos, sin)(psi_r), so the node-diagonal part is
+        D_r sin(psi_r - t) and the rest is rank two in grad(t) (module docstring)."""
+        slots, q, row0 = self.contact["slots"], len(self.weights), self.contact["row0"]
+        wq, cum = self.weights, self.cumulate
+        c1, s1, psi1 = trig["1"]
+        cols1, jac1, _ = self.maps["1"]
+        grads, tangents = [], []
+        for n, side in enumerate(self.contact["sides"]):
+            sel_m = p[self.contact["M"][side]].reshape((slots, q), order="F")
+            sel_p = p[self.contact["P"][side]].reshape((slots, q), order="F")
+            mu = lam_g[row0 + n * slots: row0 + (n + 1) * slots]
+            for kk in np.flatnonzero((mu != 0.0) & (sel_m.sum(axis=1) > 0)):
+                i, j = int(np.argmax(sel_m[kk])), int(np.argmax(sel_p[kk]))
+                if side == "L":
+                    coeffs = {"L": len_l * (cum[i] - wq), "1": -l1 * cum[j], "3": -l3 * wq}
+                else:
+                    coeffs = {"R": len_r * cum[i], "1": -l1 * cum[j]}
+                ct, st = math.cos(psi1[j]), math.sin(psi1[j])
+                a = b = 0.0
+                grad = np.zeros(self.n_w)
+                for r, dr in coeffs.items():
+                    c, s, _ = trig[r]
+                    a += dr @ c
+                    b += dr @ s
+                    sin_rt = s * ct - c * st                      # sin(psi_r - t)
+                    d[r] = d[r] + mu[kk] * dr * sin_rt
+                    cols, jac, _ = self.maps[r]
+                    grad[cols] -= jac.T @ (dr * sin_rt)
+                grads.append(mu[kk] * grad)
+                tangents.append((jac1[j], mu[kk] * (b * ct - a * st)))
+        if not grads:
+            return
+        g_mat = np.array(grads).T                                 # n_w x K
+        t_mat = np.array([t for t, _ in tangents])                # K x |cols1|
+        lo = g_mat @ t_mat
+        h[:, cols1] += lo
+        h[cols1, :] += lo.T
+        h[self.block["1"]] += t_mat.T @ (np.array([c for _, c in tangents])[:, None] * t_mat)

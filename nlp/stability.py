@@ -46,6 +46,21 @@ def _derivatives(prob) -> tuple[ca.Function, ca.Function, ca.Function]:
                  for name in ("nlp_grad_f", "nlp_jac_g", "nlp_hess_l"))
 
 
+def _lagrangian_hessian(prob, hess: ca.Function, w: np.ndarray, p: np.ndarray,
+                        lam: np.ndarray) -> np.ndarray:
+    """Dense Hessian of E + lam . g: the closed form when the NLP has one, else the upper
+    triangle of the solver's ``hess`` scattered by its sparsity (np.array of a sparse DM is
+    ~100x slower)."""
+    if prob.hessian is not None:
+        return prob.hessian.hessian(w, p, 1.0, lam)
+    dm = hess(w, p, 1.0, lam)
+    rows, cols = dm.sparsity().get_triplet()
+    upper = np.zeros((prob.n_w, prob.n_w))
+    upper[rows, cols] = np.array(dm.nonzeros())
+    upper[np.abs(upper) < 1e-150] = 0.0     # denormals make the BLAS calls 100x slower
+    return upper + np.triu(upper, 1).T
+
+
 def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     """True if a mirror-symmetric state is a saddle of the full (asymmetric) problem: the
     Hessian of its Lagrangian in the antisymmetric directions, reduced to the tangent space of
@@ -80,9 +95,7 @@ def symmetric_state_unstable(state: State, tol: float = 1e-3) -> bool | None:
     lam = np.zeros(prob.n_g)
     if active.any():
         lam[active] = -np.linalg.lstsq(j.T, np.array(grad(w, p)[1]).ravel(), rcond=None)[0]
-    upper = np.array(hess(w, p, 1.0, lam))
-    upper[np.abs(upper) < 1e-150] = 0.0     # denormals make the BLAS calls 100x slower
-    h_full = upper + np.triu(upper, 1).T
+    h_full = _lagrangian_hessian(prob, hess, w, p, lam)
     basis = _antisymmetric_basis(kind, area, num)
     h = basis.T @ h_full @ basis
     j = j @ basis                  # symmetric rows vanish here; z-closure and contact remain

@@ -74,8 +74,8 @@ class Numerics:
         outer_length: length of each Fourier near segment for ``outer="tail"`` (a).
         projection: horizontal projection of each outer membrane for ``outer="paper"`` (a).
         hessian: ``"analytic"`` (default): the Lagrangian Hessian in closed form
-            (:mod:`nlp.hessian`) where available (elastic, ``outer="tail"``, no
-            non-penetration rows), else CasADi's; ``"casadi"``: always CasADi's.
+            (:mod:`nlp.hessian`) where available (elastic particle, ``outer="tail"``,
+            non-penetration rows included), else CasADi's; ``"casadi"``: always CasADi's.
     """
 
     modes: int = 80
@@ -330,8 +330,7 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
         },
     }
     hessian = None
-    if (numerics.hessian == "analytic" and kind == "elastic" and numerics.outer == "tail"
-            and not contact):
+    if numerics.hessian == "analytic" and kind == "elastic" and numerics.outer == "tail":
         rows = {"x": 0}
         if not symmetric:
             rows["z"] = 1
@@ -341,9 +340,15 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
                 "1": (aL - aR) ** 2 + ca.dot(reg.j2, var["a1"] ** 2),
                 "L": (alpha_L - bL) ** 2 + ca.dot(reg.j2, var["mL"] ** 2),
                 "R": (bR - alpha_R) ** 2 + ca.dot(reg.j2, var["mR"] ** 2)}
-        hessian = ElasticHessian(f"hess_{int(area)}_{int(symmetric)}", w, n_p, play, reg,
-                                 {"3": psi3, "1": psi1, "L": psiL, "R": psiR}, quad,
-                                 (bL, bR), (lL, lR), rows, int(g.numel()))
+        rows_contact = None
+        if contact:
+            sides = ("L",) if symmetric else ("L", "R")
+            rows_contact = {"slots": SLOTS, "sides": sides, "row0": n_eq,
+                            "M": {side: play[f"M_{side}"] for side in sides},
+                            "P": {side: play[f"P_{side}"] for side in sides}}
+        hessian = ElasticHessian(f"hess_{int(area)}_{int(symmetric)}_{int(contact)}", w, n_p,
+                                 play, reg, {"3": psi3, "1": psi1, "L": psiL, "R": psiR}, quad,
+                                 (bL, bR), (lL, lR), rows, int(g.numel()), rows_contact)
         opts["hess_lag"] = hessian
     solver = ca.nlpsol(f"state_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", "ipopt",
                        nlp, opts)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import nlp
-from nlp.state import _param_layout, problem
+from nlp.state import SLOTS, _param_layout, problem
 
 
 def _ad_hessian(prob) -> ca.Function:
@@ -17,15 +17,17 @@ def _ad_hessian(prob) -> ca.Function:
     return ca.Function("h", [w, p, lam_f, lam_g], [ca.hessian(lag, w)[0]])
 
 
+@pytest.mark.parametrize("contact", [False, True])
 @pytest.mark.parametrize("symmetric", [True, False])
 @pytest.mark.parametrize("area", [True, False])
-def test_closed_form_hessian_equals_automatic(symmetric, area):
+def test_closed_form_hessian_equals_automatic(area, symmetric, contact):
     num = nlp.Numerics(modes=12)
-    prob = problem("elastic", area, symmetric, num, False)
+    prob = problem("elastic", area, symmetric, num, contact)
     assert prob.hessian is not None
     ref = _ad_hessian(prob)
     free = prob.lbx < prob.ubx
-    play = _param_layout(len(prob.region.tau), False)
+    q = len(prob.region.tau)
+    play = _param_layout(q, contact)
     rng = np.random.default_rng(7)
     for _ in range(3):
         x = rng.uniform(-0.6, 0.6, prob.n_w)
@@ -34,6 +36,13 @@ def test_closed_form_hessian_equals_automatic(symmetric, area):
         p[play["f"]], p[play["v"]] = rng.uniform(0.05, 0.95), 0.8
         p[play["k"]], p[play["sigma"]] = rng.uniform(0.1, 10.0), rng.uniform(0.1, 3.0)
         lam_f, lam_g = rng.uniform(0.5, 2.0), rng.uniform(-3.0, 3.0, prob.n_g)
+        if contact:           # random node pairs in some slots, the others unused
+            for side in ("L",) if symmetric else ("L", "R"):
+                used = rng.random(SLOTS) < 0.7
+                for key in ("M", "P"):
+                    sel = np.zeros((SLOTS, q))
+                    sel[np.flatnonzero(used), rng.integers(0, q, used.sum())] = 1.0
+                    p[play[f"{key}_{side}"]] = sel.ravel(order="F")
         mine = prob.hessian.hessian(x, p, lam_f, lam_g)[np.ix_(free, free)]
         theirs = np.array(ref(x, p, lam_f, lam_g))[np.ix_(free, free)]
         assert np.abs(mine - theirs).max() <= 1e-10 * max(1.0, np.abs(theirs).max())
@@ -42,13 +51,15 @@ def test_closed_form_hessian_equals_automatic(symmetric, area):
         assert np.allclose(upper, np.triu(theirs), rtol=0, atol=1e-10 * np.abs(theirs).max())
 
 
-@pytest.mark.parametrize("symmetric", [True, False])
-def test_solutions_with_either_hessian_agree(symmetric):
+@pytest.mark.parametrize(("symmetric", "f"), [(True, 0.3), (False, 0.3), (True, 0.02)])
+def test_solutions_with_either_hessian_agree(symmetric, f):
+    """At f = 0.02 the membrane presses on the concave flat side: non-penetration rows bind."""
     particle = nlp.Particle(0.8, 1.0)
-    states = [nlp.solve_state(particle, 1.0, 0.3, symmetric=symmetric,
+    states = [nlp.solve_state(particle, 1.0, f, symmetric=symmetric,
                               numerics=nlp.Numerics(modes=20, hessian=h))
               for h in ("analytic", "casadi")]
     assert all(s.converged for s in states)
+    assert bool(states[0].assignment) == (f < 0.1) == bool(states[1].assignment)
     assert abs(states[0].dE_el - states[1].dE_el) < 1e-10
     assert abs(states[0].gamma_eq - states[1].gamma_eq) < 1e-8
     assert states[0].iterations <= states[1].iterations + 1
