@@ -56,6 +56,8 @@ ASYM_TOL = 1e-3
 SEED = 0.05
 #: Degree of the polynomial predictor along a branch (1 = secant).
 PREDICTOR_ORDER = 2
+#: A jump of the energy below the continued branch by more than this is a snap-through.
+SNAP_DROP = 0.01
 
 COLUMNS = ["v", "k", "sigma", "f", "branch", "lowest", "dE_el", "gamma_eq", "asymmetry",
            "tilt_deg", "psi_left", "psi_right", "full_wrap", "converged", "residual",
@@ -78,6 +80,7 @@ class Branch:
     states: dict[int, State] = field(default_factory=dict)
     full: State | None = None          # the state at full wrapping (f within F_TOL below it)
     stop: str = ""
+    snaps: list[float] = field(default_factory=list)   # f where it snapped to a lower state
 
 
 @dataclass
@@ -100,10 +103,15 @@ def _touching(state: State) -> bool:
         state.membrane_parts))
 
 
-def _jumped(a: State, b: State, df: float) -> bool:
-    """A large change of the state for a step df: energy slope or shape moves too much."""
+def _jumped(a: State, b: State) -> bool:
+    """A discontinuous change from state a to state b: the energy slope or the shape moves too
+    much, or the energy change disagrees with its slope (the trapezoid rule on gamma_eq, whose
+    error for a smooth branch is a few per cent of the change at the steps used here)."""
+    df = abs(b.f - a.f)
+    expected = math.pi * 0.5 * (a.gamma_eq + b.gamma_eq) * (b.f - a.f)
     return (abs(b.gamma_eq - a.gamma_eq) > 5.0 + 200.0 * df
-            or abs(b.asymmetry - a.asymmetry) > 0.2)
+            or abs(b.asymmetry - a.asymmetry) > 0.2
+            or abs(b.dE_el - a.dE_el - expected) > 0.01 + 0.1 * abs(expected))
 
 
 def _predict(history: tuple[State, ...], f_new: float) -> State:
@@ -143,12 +151,15 @@ class _Solver:
 
 
 def _step(solve: _Solver, history: tuple[State, ...], f_to: float, symmetric: bool,
-          accept: Callable[[State], bool]) -> tuple[State | None, tuple[State, ...], bool]:
+          accept: Callable[[State], bool]) -> tuple[State | None, tuple[State, ...], str]:
     """Advance from ``history[-1]`` to ``f_to`` with adaptive sub-steps.
 
-    Returns (state at f_to or None, the recent accepted states ending with it, ended):
-    ``ended`` is True when a converged state fails ``accept`` (the branch has merged into
-    another one)."""
+    Returns (state, the recent accepted states, why it stopped short). On success the state is
+    the one at f_to (and ``why`` is ``""``); else it is None and ``why`` is ``"merged"`` when a
+    converged state fails ``accept`` (the branch has merged into another one), or
+    ``"failed"`` when the solver did not converge at the smallest step; or ``why`` is
+    ``"jumped"`` and the state is the converged but different state (:func:`_jumped`) that
+    even the smallest step leads to: the branch ends there (a fold)."""
     f0 = history[-1].f
     h = f_to - f0
     while abs(f_to - history[-1].f) > 1e-12:
@@ -157,15 +168,16 @@ def _step(solve: _Solver, history: tuple[State, ...], f_to: float, symmetric: bo
         st = solve(target, _predict(history, target), symmetric=symmetric,
                    center=cur.contact_center)
         if st.converged and not accept(st):
-            return None, history, True
-        if st.converged and not _jumped(cur, st, abs(target - cur.f)):
+            return None, history, "merged"
+        jumped = st.converged and _jumped(cur, st)
+        if st.converged and not jumped:
             history = (*history[-PREDICTOR_ORDER:], st)
             h = math.copysign(min(abs(h) * 2.0, abs(f_to - f0)), h)
             continue
         h /= 2.0
         if abs(h) < MIN_STEP:
-            return None, history, False
-    return history[-1], history, False
+            return (st, history, "jumped") if jumped else (None, history, "failed")
+    return history[-1], history, ""
 
 
 def _bisect_full(solve: _Solver, lo: State, hi_f: float, symmetric: bool) -> State:
@@ -182,16 +194,33 @@ def _bisect_full(solve: _Solver, lo: State, hi_f: float, symmetric: bool) -> Sta
 
 def _follow(solve: _Solver, branch: Branch, grid: np.ndarray, k0: int, start: State,
             direction: int, symmetric: bool,
-            accept: Callable[[State], bool] = lambda s: True) -> None:
+            accept: Callable[[State], bool] = lambda s: True,
+            others: tuple[Branch, ...] = ()) -> None:
     """Continue ``branch`` from grid index k0 (state ``start``) forward (+1) or backward (-1),
-    until full wrapping, the end of the grid, a grid point already on the branch, or its end."""
+    until full wrapping, the end of the grid, a grid point already on the branch, or its end.
+
+    Forward, at a fold where the state snaps through to a lower one (``_step`` reports a jump
+    downwards in energy) the branch continues from the lower state (``branch.snaps``) unless
+    that state is one of ``others`` (the branch has merged into it)."""
     history: tuple[State, ...] = (start,)
     k = k0 + direction
     way = "forward" if direction > 0 else "backward"
+    snapped_before = -1          # grid index the branch last snapped through just before
     while 0 <= k < len(grid) and k not in branch.states:
         prev = history[-1]
-        st, history, ended = _step(solve, history, float(grid[k]), symmetric, accept)
+        st, history, why = _step(solve, history, float(grid[k]), symmetric, accept)
         last = history[-1]
+        if why == "jumped":
+            jump, st = st, None
+            if direction > 0 and _touching(jump):
+                # what jumps is the membrane closing round the particle: full wrapping
+                branch.full = _bisect_full(solve, last, jump.f, symmetric)
+                branch.stop = "full wrapping"
+                return
+            if direction > 0 and _snaps_down(last, jump):
+                branch.snaps.append(last.f)
+                history, snapped_before = (jump,), k
+                continue
         if st is not None and direction > 0 and _touching(st):
             branch.full = _bisect_full(solve, prev, float(grid[k]), symmetric)
             branch.stop = "full wrapping"
@@ -200,15 +229,42 @@ def _follow(solve: _Solver, branch: Branch, grid: np.ndarray, k0: int, start: St
             if direction > 0 and last.f > prev.f and _touching(last):
                 branch.full = _bisect_full(solve, prev, last.f, symmetric)
                 branch.stop = "full wrapping"
-            elif ended:
+            elif why == "merged":
                 branch.stop = f"merges into another branch near f = {last.f:.4f} ({way})"
+            elif why == "jumped":
+                branch.stop = (f"ends near f = {last.f:.4f} ({way}): no nearby state "
+                               "continues it")
             else:
                 branch.stop = f"solver failed near f = {last.f:.4f} ({way} continuation)"
+            return
+        if _on_other_branch(st, others, k):
+            if snapped_before == k:
+                branch.stop = (f"snaps through into another branch near f = "
+                               f"{branch.snaps.pop():.4f} ({way})")
+            else:
+                branch.stop = f"merges into another branch near f = {st.f:.4f} ({way})"
             return
         branch.states[k] = st
         k += direction
     if not 0 <= k < len(grid):
         branch.stop = branch.stop or "end of f range"
+
+
+def _snaps_down(last: State, jump: State) -> bool:
+    """True if ``jump`` lies well below the continuation of ``last`` (by its slope)."""
+    expected = last.dE_el + math.pi * last.gamma_eq * (jump.f - last.f)
+    return jump.dE_el < expected - SNAP_DROP
+
+
+def _on_other_branch(st: State, others: tuple[Branch, ...], k: int) -> bool:
+    """True if ``st`` is the state of another branch at grid index k (same symmetry, same
+    energy to 1e-7)."""
+    for br in others:
+        other = br.states.get(k)
+        if other is not None and other.symmetric == st.symmetric and \
+                abs(other.dE_el - st.dE_el) < 1e-7:
+            return True
+    return False
 
 
 def _seed_asymmetric(solve: _Solver, sym: State) -> tuple[State | None, bool]:
@@ -277,7 +333,7 @@ def energy_profile(particle: Particle, sigma: float, *, f_start: float = 0.01,
         first = solve(float(grid[0]), symmetric=True, center=center)
         if first.converged:
             br.states[0] = first
-            _follow(solve, br, grid, 0, first, +1, True)
+            _follow(solve, br, grid, 0, first, +1, True, others=tuple(done.values()))
         else:
             br.stop = f"no converged symmetric state at f = {grid[0]:.4f}"
         done[name] = br
@@ -356,6 +412,10 @@ def _assemble(particle: Particle, sigma: float, grid: np.ndarray, branches: dict
         if label in (labels["flat"],) and why != "full wrapping":
             warnings.warn(f"v={v}, k={particle.stiffness_ratio}, sigma={sigma}: branch "
                           f"{label} did not reach full wrapping ({why})", stacklevel=3)
+    for name, br in branches.items():
+        if br.snaps:
+            stops[labels[name]] += ("; snaps through to a lower state near f = "
+                                    + ", ".join(f"{f:.4f}" for f in br.snaps))
     return Profile(table, shapes, f_full, stops, symmetry_window(table))
 
 

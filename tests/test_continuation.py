@@ -101,3 +101,48 @@ def test_symmetry_breaking_moves_towards_half_as_k_grows():
         starts.append(asym["f"].min())
     assert all(s > 0.5 for s in starts)
     assert starts[0] > starts[1] >= starts[2]
+
+
+def _energy_slope_mismatch(t):
+    """Per branch, |dE_el(f_{i+1}) - dE_el(f_i) - pi * trapezoid(gamma_eq)| between grid rows:
+    dE_el/df = pi gamma_eq holds along any smooth branch (gamma_eq is Ipopt's multiplier of f,
+    independent of the energies)."""
+    out = {}
+    for branch, g in t[~t["full_wrap"]].groupby("branch"):
+        g = g.sort_values("f")
+        f, e, gam = (g[c].to_numpy() for c in ("f", "dE_el", "gamma_eq"))
+        out[branch] = (f[1:], np.abs(np.diff(e) - math.pi * 0.5 * (gam[1:] + gam[:-1])
+                                     * np.diff(f)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def soft_rod():
+    """v = 0.8, k = 0.1, sigma-bar = 0.5 (Fig. 5b's softest rod, its default discretisation)."""
+    return energy_profile(Particle(0.8, 0.1), 0.5, f_start=0.005, f_step=0.02,
+                          numerics=Numerics(modes=24))
+
+
+def test_soft_rod_tip_state_snaps_into_the_flat_one(soft_rod):
+    """The tip-down state of a soft rod ceases near f = 0.2: the continuation lands on the
+    flat-side state; the branch must end there, not go on as copies of the flat branch (or
+    as the non-physical states a solver finds beyond it)."""
+    t, stops = soft_rod.table, soft_rod.stops
+    assert stops["symmetric-tip"].startswith("snaps through into another branch near f = 0.2")
+    tip = t[t["branch"] == "symmetric-tip"]
+    assert tip["f"].max() < 0.2
+    assert (tip["dE_el"] < 1.0).all()
+
+
+def test_soft_rod_branches_are_smooth_between_recorded_snaps(soft_rod):
+    """Every grid step of every branch obeys dE/df = pi gamma_eq (to the trapezoid error),
+    except where the flat branch snaps through to a lower state (recorded in stops); the flat
+    branch still reaches full wrapping."""
+    stops = soft_rod.stops
+    assert stops["symmetric"].startswith("full wrapping; snaps through to a lower state near")
+    snaps = [float(x) for x in stops["symmetric"].split("near f = ")[1].split(", ")]
+    for branch, (f, mismatch) in _energy_slope_mismatch(soft_rod.table).items():
+        bad = f[mismatch > 0.01]
+        allowed = [x for x in bad if any(s < x <= s + 0.02 + 1e-9 for s in snaps)]
+        assert len(bad) == len(allowed), (branch, bad)
+    assert 0.9 < soft_rod.f_full["symmetric"] < 1.0
