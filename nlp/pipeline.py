@@ -7,7 +7,9 @@ tables. Every file is written atomically (temporary file, then rename).
 from __future__ import annotations
 
 import math
+import multiprocessing
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -114,36 +116,57 @@ def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = N
         csv("energy", phases.total_energy(profiles, case.adhesion))
     if case.phase_gammas:
         csv("phases", phases.phase_map(profiles, case.phase_gammas))
-    _figures(case, out, profiles, shapes, bounds, written)
+    _figures(case, out, profiles, shapes, bounds, written, workers or case.workers)
     return written
 
 
 def _figures(case: Case, out: Path, profiles: pd.DataFrame, shapes: pd.DataFrame,
-             bounds: pd.DataFrame, written: dict[str, Path]) -> None:
-    def save(name: str, fig) -> None:
-        path = out / f"{name}.png"
-        plots.save(fig, path)
-        written[name + ".png"] = path
-
+             bounds: pd.DataFrame, written: dict[str, Path], workers: int = 1) -> None:
+    """Every figure of the case, rendered in ``workers`` processes (each figure reads only
+    tables, so they are independent; the gallery of shapes is by far the slowest)."""
     if profiles.empty:
         return
-    save("profiles", plots.profiles_figure(profiles))
+    tasks: list[tuple[str, Callable, tuple]] = []
     if not shapes.empty:
-        save("shapes", plots.shapes_figure(shapes))
+        tasks.append(("shapes", plots.shapes_figure, (shapes,)))
     if case.adhesion:
-        save("energy", plots.total_energy_figure(phases.total_energy(profiles, case.adhesion)))
+        tasks.append(("energy", plots.total_energy_figure,
+                      (phases.total_energy(profiles, case.adhesion),)))
+    tasks.append(("profiles", plots.profiles_figure, (profiles,)))
     if len(case.tensions) > 1:
-        save("phase_diagram", plots.phase_diagram_figure(bounds))
+        tasks.append(("phase_diagram", plots.phase_diagram_figure, (bounds,)))
         if (bounds["sigma"] <= 0.5).any():
-            save("coexistence", plots.coexistence_figure(bounds))
+            tasks.append(("coexistence", plots.coexistence_figure, (bounds,)))
         rigid = bounds[np.isinf(bounds["k"])]
         if len(rigid):
-            save("rigid_wrapping", plots.rigid_wrapping_figure(rigid, _outlines(shapes)))
-            save("same_area", plots.same_area_figure(phases.same_area(rigid)))
+            tasks.append(("rigid_wrapping", plots.rigid_wrapping_figure,
+                          (rigid, _outlines(shapes))))
+            tasks.append(("same_area", plots.same_area_figure, (phases.same_area(rigid),)))
             if rigid["gamma_perpendicular"].notna().any():
-                save("orientation", plots.orientation_figure(rigid, _insets(shapes)))
+                tasks.append(("orientation", plots.orientation_figure,
+                              (rigid, _insets(shapes))))
     if case.phase_gammas:
-        save("phase_map", plots.phase_map_figure(phases.phase_map(profiles, case.phase_gammas)))
+        tasks.append(("phase_map", plots.phase_map_figure,
+                      (phases.phase_map(profiles, case.phase_gammas),)))
+    paths = {name: out / f"{name}.png" for name, _, _ in tasks}
+    if workers <= 1 or len(tasks) <= 1:
+        for name, build, args in tasks:
+            _render(build, args, paths[name])
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx) as pool:
+            for fut in [pool.submit(_render, build, args, paths[name])
+                        for name, build, args in tasks]:
+                fut.result()
+    order = ["profiles", "shapes", "energy", "phase_diagram", "coexistence", "rigid_wrapping",
+             "same_area", "orientation", "phase_map"]
+    for name in sorted(paths, key=order.index):
+        written[name + ".png"] = paths[name]
+
+
+def _render(build: Callable, args: tuple, path: Path) -> Path:
+    """Build one figure from its tables and write it (PNG, atomically)."""
+    return plots.save(build(*args), path)
 
 
 def _outlines(shapes: pd.DataFrame) -> dict[float, np.ndarray]:

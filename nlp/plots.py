@@ -329,8 +329,12 @@ def shapes_figure(shapes: pd.DataFrame, f_values: Sequence[float] | None = None,
         row_fs.append(fs)
     ncols = max((len(fs) for fs in row_fs), default=1)
     nrows = max(len(rows), 1)
-    fig = Figure(figsize=(panel * ncols + 0.6, panel * nrows * 0.85 + 0.3), layout="constrained")
-    grid = fig.subplots(nrows, ncols, squeeze=False)
+    width, height = panel * ncols + 0.6, panel * nrows * 0.85 + 0.3
+    # fixed margins (in inches): a constrained layout of hundreds of panels costs seconds
+    fig = Figure(figsize=(width, height))
+    grid = fig.subplots(nrows, ncols, squeeze=False, gridspec_kw={
+        "left": 0.6 / width, "right": 1.0 - 0.05 / width, "bottom": 0.05 / height,
+        "top": 1.0 - 0.25 / height, "wspace": 0.08, "hspace": 0.3})
     boxes = []
     for r, ((v, k, sigma, branch), g) in enumerate(rows):
         for c in range(ncols):
