@@ -31,8 +31,8 @@ from .state import Numerics
 from .store import ProfileCache
 
 #: Source files whose content determines a profile; their hash versions the cache.
-_SOLVER_FILES = ("fourier.py", "free_shape.py", "geometry.py", "state.py", "stability.py",
-                 "continuation.py", "particle.py")
+_SOLVER_FILES = ("fourier.py", "free_shape.py", "geometry.py", "hessian.py", "state.py",
+                 "stability.py", "continuation.py", "particle.py", "validation.py")
 
 
 def solver_version() -> str:

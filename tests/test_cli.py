@@ -51,6 +51,27 @@ def test_circle_run_matches_closed_form(tmp_path):
     assert not list(out.glob("*.tmp*")) and not list(out.glob(".*.csv"))
 
 
+def test_two_workers_write_the_same_files(tmp_path):
+    """Profiles and figures in worker processes: the same CSVs, the same PNG bytes."""
+    case = write_case(tmp_path, {**CIRCLE, "membrane": {"tension": [1.0, 2.0, 3.0]},
+                                 "numerics": {"modes": 20}})
+    outs = {}
+    for workers in (1, 2):
+        outs[workers] = tmp_path / f"out{workers}"
+        assert cli.main(["run", str(case), "--out", str(outs[workers]), "--quiet", "--fresh",
+                         "--workers", str(workers)]) == 0
+    names = sorted(p.name for p in outs[1].iterdir() if p.is_file())
+    assert names == sorted(p.name for p in outs[2].iterdir() if p.is_file())
+    assert sum(n.endswith(".png") for n in names) >= 4
+    for name in names:
+        if name.endswith(".png"):
+            assert (outs[1] / name).read_bytes() == (outs[2] / name).read_bytes(), name
+        else:
+            a, b = (pd.read_csv(o / name) for o in (outs[1], outs[2]))
+            pd.testing.assert_frame_equal(a.drop(columns=["solve_s", "seconds"], errors="ignore"),
+                                          b.drop(columns=["solve_s", "seconds"], errors="ignore"))
+
+
 @pytest.mark.parametrize("change, key", [
     ({"bogus": 1}, "bogus"),
     ({"particle": {"reduced_area": 1.5, "stiffness_ratio": 1}}, "particle.reduced_area"),

@@ -24,3 +24,24 @@ def test_process_pool_matches_serial():
         cols = [c for c in a.table.columns if c != "solve_s"]   # wall times differ
         pd.testing.assert_frame_equal(a.table[cols], b.table[cols])
         pd.testing.assert_frame_equal(a.shapes, b.shapes)
+
+
+def test_solver_version_covers_every_module_the_continuation_uses():
+    """The cache key hashes the solver's sources: every nlp module that nlp.continuation
+    imports (directly or through another) must be among them."""
+    import ast
+    from pathlib import Path
+
+    from nlp import execute
+
+    here = Path(execute.__file__).parent
+    seen, todo = set(), ["continuation.py"]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        for node in ast.walk(ast.parse((here / name).read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
+                todo.append(node.module.split(".")[0] + ".py")
+    assert seen <= set(execute._SOLVER_FILES), seen - set(execute._SOLVER_FILES)
