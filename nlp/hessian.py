@@ -16,9 +16,14 @@ A non-penetration row g = a sin(t) - b cos(t) (a, b: membrane node minus particl
 particle's angle there) adds, since a and b are sums of l D_r . cos/sin(psi_r) over regions, a
 node-diagonal part mu D_r sin(psi_r - t) and a rank-two part in grad(t).
 
-Scope: elastic particle, ``outer="tail"`` (the rigid and paper-basis variants keep CasADi's
-Hessian). The outer lengths are fixed by equal bounds there, so their rows and columns are left
-out (Ipopt treats fixed variables as parameters).
+A rigid particle's angles depend nonlinearly on its two variables (rotation theta and contact
+start s0): there the rows and columns of those two come from CasADi (the Jacobian of two
+gradient entries, two reverse sweeps), and the closed form gives the rest (the outer membranes,
+affine in their own variables).
+
+Scope: ``outer="tail"`` (the paper's basis keeps CasADi's Hessian). The outer lengths are fixed
+by equal bounds there, so their rows and columns are left out (Ipopt treats fixed variables as
+parameters).
 """
 
 from __future__ import annotations
@@ -33,50 +38,63 @@ from .fourier import SineRegion
 TWO_PI = 2.0 * math.pi
 
 
-def _constant(expr, w: ca.MX) -> np.ndarray:
-    """Value of an expression that does not depend on ``w`` or any parameter (an MX)."""
-    return np.array(ca.Function("const", [w], [expr])(np.zeros(w.numel())))
+def _constant(expr, w: ca.MX, p: ca.MX, p0: np.ndarray) -> np.ndarray:
+    """Value of ``expr`` at w = 0, p = p0 (used for expressions constant in both, or whose
+    entries used are)."""
+    return np.array(ca.Function("const", [w, p], [expr])(np.zeros(w.numel()), p0))
 
 
-class ElasticHessian(ca.Callback):
+class ClosedFormHessian(ca.Callback):
     """Callback (w, p, lam_f, lam_g) -> upper triangle of the Lagrangian Hessian.
 
     Args:
         name: CasADi name of the callback.
-        w: the NLP's decision vector (MX symbol).
-        n_p: length of the parameter vector; ``play``: its layout (``f``, ``k``, ``sigma``).
+        w, p: the NLP's decision vector and parameter vector (MX symbols); ``p0`` a valid
+            parameter value (for the constant matrices); ``play``: the parameter layout.
         reg: the regions' discretisation (all regions use the same one).
-        psi: tangent angles at the nodes, ``{"3", "1", "L", "R"}`` -> MX affine in ``w``.
-        quad: the bending quadratic forms (psil - psi0)^2 + sum j2 a_j^2 per region, in ``w``.
+        psi: tangent angles at the nodes, ``{"3", "1", "L", "R"}`` (elastic) or ``{"L", "R"}``
+            (rigid) -> MX affine in the variables other than ``z_index``.
+        quad: the bending quadratic forms (psil - psi0)^2 + sum j2 a_j^2 per region of
+            ``psi``, in ``w``.
         beta: far-end angles (beta_L, beta_R) in ``w``; ``length``: outer lengths (len_L,
             len_R) in ``w``.
         rows: the constraint rows ``{"x", "z", "area"}`` present (indices into g), ``n_g``.
         contact: for the non-penetration variant, ``slots`` (rows per side), ``sides``,
             ``row0`` (first such row in g), and the parameter slices ``M``, ``P`` per side
             of the one-hot membrane and particle node selections (see nlp.state).
+        aux: rigid only: (w, p, lam_f, lam_g) -> (psi_L, psi_R, psi_1 at the nodes, the rows
+            ``z_index`` of the Hessian); ``z_index``: the particle's variables in ``w``.
     """
 
-    def __init__(self, name: str, w: ca.MX, n_p: int, play: dict[str, slice], reg: SineRegion,
-                 psi: dict[str, ca.MX], quad: dict[str, ca.MX], beta: tuple, length: tuple,
-                 rows: dict[str, int], n_g: int, contact: dict | None = None) -> None:
+    def __init__(self, name: str, w: ca.MX, p: ca.MX, p0: np.ndarray,
+                 play: dict[str, slice], reg: SineRegion, psi: dict[str, ca.MX],
+                 quad: dict[str, ca.MX], beta: tuple, length: tuple, rows: dict[str, int],
+                 n_g: int, contact: dict | None = None, aux: ca.Function | None = None,
+                 z_index: tuple[int, ...] = ()) -> None:
         ca.Callback.__init__(self)
-        self.n_w, self.n_p, self.n_g = int(w.numel()), n_p, n_g
+        self.n_w, self.n_p, self.n_g = int(w.numel()), int(p.numel()), n_g
+        self.play = play
         self.i_f, self.i_k, self.i_sigma = (play[key].start for key in ("f", "k", "sigma"))
-        self.rows, self.contact = rows, contact
+        self.rows, self.contact, self.aux = rows, contact, aux
+        self.z = np.array(z_index, dtype=int)
         self.weights = reg.weights
         v = ca.MX.sym("v", len(reg.tau))
         self.cumulate = np.array(ca.Function("C", [v], [ca.jacobian(reg.cumulate(v), v)])(
             np.zeros(len(reg.tau))))
+        mem = np.ones(self.n_w, dtype=bool)
+        mem[self.z] = False                 # the variables the closed form covers
         self.maps = {}
         for r, expr in psi.items():
-            jac = _constant(ca.jacobian(expr, w), w)
-            cols = np.flatnonzero(np.abs(jac).sum(axis=0) > 0)
-            self.maps[r] = (cols, np.ascontiguousarray(jac[:, cols]),
-                            _constant(ca.substitute(expr, w, ca.DM.zeros(self.n_w)), w).ravel())
+            jac = _constant(ca.jacobian(expr, w), w, p, p0)
+            cols = np.flatnonzero((np.abs(jac).sum(axis=0) > 0) & mem)
+            const = None if aux is not None else _constant(
+                ca.substitute(expr, w, ca.DM.zeros(self.n_w)), w, p, p0).ravel()
+            self.maps[r] = (cols, np.ascontiguousarray(jac[:, cols]), const)
         # a region's bending form involves exactly the variables of its angles
         self.quad = {}
         for r, expr in quad.items():
-            q = _constant(ca.hessian(expr, w)[0], w)
+            q = _constant(ca.hessian(expr, w)[0], w, p, p0)
+            q[~mem, :] = q[:, ~mem] = 0.0
             cols = self.maps[r][0]
             outside = q.copy()
             outside[np.ix_(cols, cols)] = 0.0
@@ -84,29 +102,31 @@ class ElasticHessian(ca.Callback):
                 raise ValueError(f"bending form of region {r} outside its angle's variables")
             self.quad[r] = q[np.ix_(cols, cols)]
         self.block = {r: np.ix_(cols, cols) for r, (cols, _, _) in self.maps.items()}
-        self.cross = np.ix_(self.maps["1"][0], self.maps["3"][0])
-        self.cross_t = np.ix_(self.maps["3"][0], self.maps["1"][0])
+        if "3" in self.maps:
+            self.cross = np.ix_(self.maps["1"][0], self.maps["3"][0])
+            self.cross_t = np.ix_(self.maps["3"][0], self.maps["1"][0])
         self.beta = []
         for b in beta:
-            t = _constant(ca.jacobian(b, w), w).ravel()
+            t = _constant(ca.jacobian(b, w), w, p, p0).ravel()
             i = int(np.flatnonzero(t)[0])
             if np.count_nonzero(t) != 1:
                 raise ValueError("a far-end angle must be a single (signed) variable")
             self.beta.append((i, float(t[i])))
-        self.length = [_constant(ca.jacobian(b, w), w).ravel() for b in length]
-        self.pattern = self._pattern()
+        self.length = [_constant(ca.jacobian(b, w), w, p, p0).ravel() for b in length]
+        self.pattern = self._pattern(p0)
         triplet = self.pattern.get_triplet()
         # H is symmetric: the C-order index of (col, row) reads the same value as (row, col)
         self.flat = np.array(triplet[1]) + self.n_w * np.array(triplet[0])
         self.construct(name, {})
 
-    def _pattern(self) -> ca.Sparsity:
+    def _pattern(self, p0: np.ndarray) -> ca.Sparsity:
         """Upper-triangular nonzeros of H at two random points (generic values)."""
         rng = np.random.default_rng(1)
         mask = np.zeros((self.n_w, self.n_w), dtype=bool)
         for _ in range(2):
-            p = np.zeros(self.n_p)
+            p = np.array(p0, dtype=float)
             p[self.i_f], p[self.i_k], p[self.i_sigma] = rng.uniform(0.2, 0.8, 3)
+            p[self.play["shape"]] += rng.uniform(-0.02, 0.02, p[self.play["shape"]].size)
             x = rng.uniform(-1.0, 1.0, self.n_w)
             for lv in self.length:
                 x[lv != 0] = 3.0                              # positive outer lengths
@@ -146,7 +166,7 @@ class ElasticHessian(ca.Callback):
     def eval_buffer(self, arg, res) -> int:
         h = self.hessian(np.frombuffer(arg[0], dtype=float), np.frombuffer(arg[1], dtype=float),
                          float(np.frombuffer(arg[2], dtype=float)[0]),
-                         np.frombuffer(arg[3], dtype=float))
+                         np.frombuffer(arg[3], dtype=float) if self.n_g else np.zeros(0))
         np.frombuffer(res[0], dtype=float)[:] = h.ravel().take(self.flat)
         return 0
 
@@ -157,40 +177,27 @@ class ElasticHessian(ca.Callback):
         f, k, sigma = p[self.i_f], p[self.i_k], p[self.i_sigma]
         l3, l1 = TWO_PI * f, TWO_PI * (1.0 - f)
         len_l, len_r = (float(lv @ x) for lv in self.length)
-        lam_x = lam_g[self.rows["x"]]
-        lam_z = lam_g[self.rows["z"]] if "z" in self.rows else 0.0
-        lam_a = lam_g[self.rows["area"]] if "area" in self.rows else 0.0
-        wq, cum = self.weights, self.cumulate
-        trig = {}
-        for r, (cols, jac, const) in self.maps.items():
-            psi = jac @ x[cols] + const
-            trig[r] = (np.cos(psi), np.sin(psi), psi)
-        (c3, s3, _), (c1, s1, _) = trig["3"], trig["1"]
+        wq = self.weights
+        trig, h_z = {}, None
+        if self.aux is not None:                    # rigid: angles and the particle's rows
+            out = self.aux(x, p, lam_f, lam_g)
+            for i, r in enumerate(("L", "R", "1")):
+                psi = np.array(out[i]).ravel()
+                trig[r] = (np.cos(psi), np.sin(psi), psi)
+            if len(self.z):
+                h_z = np.array(out[3])
+        else:
+            for r, (cols, jac, const) in self.maps.items():
+                psi = jac @ x[cols] + const
+                trig[r] = (np.cos(psi), np.sin(psi), psi)
         h = np.zeros((self.n_w, self.n_w))
         # second derivatives d2/dpsi2 of each term at the nodes (d), per region, and the
         # node-node couplings of the area's cumulative x (dense)
-        d = {"3": (lam_f * sigma / 2.0 - lam_x) * l3 * wq * c3 - lam_z * l3 * wq * s3,
-             "1": -lam_x * l1 * wq * c1 - lam_z * l1 * wq * s1,
-             "L": lam_f * sigma / 2.0 * len_l * wq * trig["L"][0],
+        d = {"L": lam_f * sigma / 2.0 * len_l * wq * trig["L"][0],
              "R": lam_f * sigma / 2.0 * len_r * wq * trig["R"][0]}
         dense = {}
-        if lam_a != 0.0:
-            x_r = l3 * (wq @ c3)
-            x3 = l3 * (cum @ c3)
-            x1 = l1 * (cum @ c1) + x_r
-            s1_int = l1 * (wq @ s1)
-            d["3"] = d["3"] + lam_a * (-l3 * wq * s3 * x3 - l3 * l3 * c3 * (cum.T @ (wq * s3))
-                                       - s1_int * l3 * wq * c3)
-            d["1"] = d["1"] + lam_a * (-l1 * wq * s1 * x1 - l1 * l1 * c1 * (cum.T @ (wq * s1)))
-            for r, c, s, length in (("3", c3, s3, l3), ("1", c1, s1, l1)):
-                m = lam_a * length * length * (wq * c)[:, None] * cum * (-s)[None, :]
-                dense[r] = m + m.T
-            # x_r (region 3) enters region 1's positions: rank-two coupling
-            jac3, jac1 = self.maps["3"][1], self.maps["1"][1]
-            u = l1 * (jac1.T @ (wq * c1))
-            v = l3 * (jac3.T @ (-wq * s3))
-            h[self.cross] += lam_a * np.outer(u, v)
-            h[self.cross_t] += lam_a * np.outer(v, u)
+        if "3" in self.maps:
+            self._add_particle(h, d, dense, trig, lam_f, lam_g, sigma, l1, l3)
         if self.contact is not None:
             self._add_contact(h, d, trig, p, lam_g, l1, l3, len_l, len_r)
         coef = {"3": (k + 1.0) / 2.0 / l3, "1": k / 2.0 / l1, "L": 0.5 / len_l, "R": 0.5 / len_r}
@@ -201,7 +208,39 @@ class ElasticHessian(ca.Callback):
         tail = lam_f * math.sqrt(2.0 * sigma) / 2.0
         for i, sign in self.beta:
             h[i, i] += tail * math.cos(sign * x[i] / 2.0)
+        if h_z is not None:
+            h[self.z, :] = h_z
+            h[:, self.z] = h_z.T
         return h
+
+    def _add_particle(self, h: np.ndarray, d: dict, dense: dict, trig: dict, lam_f: float,
+                      lam_g: np.ndarray, sigma: float, l1: float, l3: float) -> None:
+        """The elastic particle's regions 3 and 1: tension, closure and area terms."""
+        wq, cum = self.weights, self.cumulate
+        lam_x = lam_g[self.rows["x"]]
+        lam_z = lam_g[self.rows["z"]] if "z" in self.rows else 0.0
+        lam_a = lam_g[self.rows["area"]] if "area" in self.rows else 0.0
+        (c3, s3, _), (c1, s1, _) = trig["3"], trig["1"]
+        d["3"] = (lam_f * sigma / 2.0 - lam_x) * l3 * wq * c3 - lam_z * l3 * wq * s3
+        d["1"] = -lam_x * l1 * wq * c1 - lam_z * l1 * wq * s1
+        if lam_a == 0.0:
+            return
+        x_r = l3 * (wq @ c3)
+        x3 = l3 * (cum @ c3)
+        x1 = l1 * (cum @ c1) + x_r
+        s1_int = l1 * (wq @ s1)
+        d["3"] = d["3"] + lam_a * (-l3 * wq * s3 * x3 - l3 * l3 * c3 * (cum.T @ (wq * s3))
+                                   - s1_int * l3 * wq * c3)
+        d["1"] = d["1"] + lam_a * (-l1 * wq * s1 * x1 - l1 * l1 * c1 * (cum.T @ (wq * s1)))
+        for r, c, s, length in (("3", c3, s3, l3), ("1", c1, s1, l1)):
+            m = lam_a * length * length * (wq * c)[:, None] * cum * (-s)[None, :]
+            dense[r] = m + m.T
+        # x_r (region 3) enters region 1's positions: rank-two coupling
+        jac3, jac1 = self.maps["3"][1], self.maps["1"][1]
+        u = l1 * (jac1.T @ (wq * c1))
+        v = l3 * (jac3.T @ (-wq * s3))
+        h[self.cross] += lam_a * np.outer(u, v)
+        h[self.cross_t] += lam_a * np.outer(v, u)
 
     def _add_contact(self, h: np.ndarray, d: dict, trig: dict, p: np.ndarray,
                      lam_g: np.ndarray, l1: float, l3: float, len_l: float,
@@ -209,11 +248,12 @@ class ElasticHessian(ca.Callback):
         """Add mu_k * Hessian of each non-penetration row g_k = a sin(t) - b cos(t), with
         (a, b) = membrane node i minus particle node j and t = psi_1 at j. Both a and b are
         sums over regions of l D_r . (cos, sin)(psi_r), so the node-diagonal part is
-        D_r sin(psi_r - t) and the rest is rank two in grad(t) (module docstring)."""
+        D_r sin(psi_r - t) and the rest is rank two in grad(t) (module docstring). For a
+        rigid particle only the membrane's part is added here (the rest is in its rows)."""
         slots, q, row0 = self.contact["slots"], len(self.weights), self.contact["row0"]
         wq, cum = self.weights, self.cumulate
-        c1, s1, psi1 = trig["1"]
-        cols1, jac1, _ = self.maps["1"]
+        psi1 = trig["1"][2]
+        elastic = "1" in self.maps
         grads, tangents = [], []
         for n, side in enumerate(self.contact["sides"]):
             sel_m = p[self.contact["M"][side]].reshape((slots, q), order="F")
@@ -229,6 +269,8 @@ class ElasticHessian(ca.Callback):
                 a = b = 0.0
                 grad = np.zeros(self.n_w)
                 for r, dr in coeffs.items():
+                    if r not in self.maps:
+                        continue
                     c, s, _ = trig[r]
                     a += dr @ c
                     b += dr @ s
@@ -236,10 +278,12 @@ class ElasticHessian(ca.Callback):
                     d[r] = d[r] + mu[kk] * dr * sin_rt
                     cols, jac, _ = self.maps[r]
                     grad[cols] -= jac.T @ (dr * sin_rt)
-                grads.append(mu[kk] * grad)
-                tangents.append((jac1[j], mu[kk] * (b * ct - a * st)))
+                if elastic:
+                    grads.append(mu[kk] * grad)
+                    tangents.append((self.maps["1"][1][j], mu[kk] * (b * ct - a * st)))
         if not grads:
             return
+        cols1 = self.maps["1"][0]
         g_mat = np.array(grads).T                                 # n_w x K
         t_mat = np.array([t for t, _ in tangents])                # K x |cols1|
         lo = g_mat @ t_mat

@@ -47,7 +47,7 @@ import numpy as np
 from . import geometry
 from .fourier import SineRegion
 from .free_shape import FreeShape, ellipse_shape, free_shape
-from .hessian import ElasticHessian
+from .hessian import ClosedFormHessian
 from .particle import Particle
 from .validation import check_modes, check_tension, check_wrapping_degree
 
@@ -74,8 +74,9 @@ class Numerics:
         outer_length: length of each Fourier near segment for ``outer="tail"`` (a).
         projection: horizontal projection of each outer membrane for ``outer="paper"`` (a).
         hessian: ``"analytic"`` (default): the Lagrangian Hessian in closed form
-            (:mod:`nlp.hessian`) where available (elastic particle, ``outer="tail"``,
-            non-penetration rows included), else CasADi's; ``"casadi"``: always CasADi's.
+            (:mod:`nlp.hessian`) for ``outer="tail"`` (for a rigid particle, the rows of its
+            rotation and contact position from CasADi), CasADi's for ``outer="paper"``;
+            ``"casadi"``: always CasADi's.
     """
 
     modes: int = 80
@@ -330,25 +331,38 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
         },
     }
     hessian = None
-    if numerics.hessian == "analytic" and kind == "elastic" and numerics.outer == "tail":
-        rows = {"x": 0}
-        if not symmetric:
-            rows["z"] = 1
-        if area:
-            rows["area"] = len(rows)
-        quad = {"3": (aR - aL) ** 2 + ca.dot(reg.j2, var["a3"] ** 2),
-                "1": (aL - aR) ** 2 + ca.dot(reg.j2, var["a1"] ** 2),
-                "L": (alpha_L - bL) ** 2 + ca.dot(reg.j2, var["mL"] ** 2),
+    if numerics.hessian == "analytic" and numerics.outer == "tail":
+        psi = {"L": psiL, "R": psiR}
+        quad = {"L": (alpha_L - bL) ** 2 + ca.dot(reg.j2, var["mL"] ** 2),
                 "R": (bR - alpha_R) ** 2 + ca.dot(reg.j2, var["mR"] ** 2)}
+        rows, aux, z_index = {}, None, ()
+        if kind == "elastic":
+            psi.update({"3": psi3, "1": psi1})
+            quad.update({"3": (aR - aL) ** 2 + ca.dot(reg.j2, var["a3"] ** 2),
+                         "1": (aL - aR) ** 2 + ca.dot(reg.j2, var["a1"] ** 2)})
+            rows = {"x": 0} if symmetric else {"x": 0, "z": 1}
+            if area:
+                rows["area"] = len(rows)
+        else:
+            # the particle's own variables enter nonlinearly: their Hessian rows from CasADi
+            lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
+            z_index = () if symmetric else (lay["theta"].start, lay["s0"].start)
+            rows_z = ca.MX(1, 1)
+            if z_index:
+                grad = ca.gradient(lam_f * energy + ca.dot(lam_g, g), w)
+                rows_z = ca.jacobian(ca.vertcat(*[grad[i] for i in z_index]), w)
+            aux = ca.Function("hess_aux", [w, p, lam_f, lam_g], [psiL, psiR, psi1, rows_z])
         rows_contact = None
         if contact:
             sides = ("L",) if symmetric else ("L", "R")
             rows_contact = {"slots": SLOTS, "sides": sides, "row0": n_eq,
                             "M": {side: play[f"M_{side}"] for side in sides},
                             "P": {side: play[f"P_{side}"] for side in sides}}
-        hessian = ElasticHessian(f"hess_{int(area)}_{int(symmetric)}_{int(contact)}", w, n_p,
-                                 play, reg, {"3": psi3, "1": psi1, "L": psiL, "R": psiR}, quad,
-                                 (bL, bR), (lL, lR), rows, int(g.numel()), rows_contact)
+        p0 = np.zeros(n_p)
+        p0[play["f"]], p0[play["k"]], p0[play["sigma"]], p0[play["v"]] = 0.5, 1.0, 1.0, 1.0
+        hessian = ClosedFormHessian(
+            f"hess_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", w, p, p0, play, reg,
+            psi, quad, (bL, bR), (lL, lR), rows, int(g.numel()), rows_contact, aux, z_index)
         opts["hess_lag"] = hessian
     solver = ca.nlpsol(f"state_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", "ipopt",
                        nlp, opts)

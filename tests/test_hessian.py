@@ -1,5 +1,7 @@
 """The closed-form Lagrangian Hessian (nlp.hessian) against CasADi's automatic one, and the
-solutions it gives against those with CasADi's Hessian."""
+solutions it gives against those with CasADi's Hessian (elastic and rigid particles)."""
+
+import math
 
 import casadi as ca
 import numpy as np
@@ -19,10 +21,11 @@ def _ad_hessian(prob) -> ca.Function:
 
 @pytest.mark.parametrize("contact", [False, True])
 @pytest.mark.parametrize("symmetric", [True, False])
-@pytest.mark.parametrize("area", [True, False])
-def test_closed_form_hessian_equals_automatic(area, symmetric, contact):
+@pytest.mark.parametrize(("kind", "area"), [("elastic", True), ("elastic", False),
+                                            ("rigid", False)])
+def test_closed_form_hessian_equals_automatic(kind, area, symmetric, contact):
     num = nlp.Numerics(modes=12)
-    prob = problem("elastic", area, symmetric, num, contact)
+    prob = problem(kind, area, symmetric, num, contact)
     assert prob.hessian is not None
     ref = _ad_hessian(prob)
     free = prob.lbx < prob.ubx
@@ -35,6 +38,8 @@ def test_closed_form_hessian_equals_automatic(area, symmetric, contact):
         p = np.zeros(prob.n_p)
         p[play["f"]], p[play["v"]] = rng.uniform(0.05, 0.95), 0.8
         p[play["k"]], p[play["sigma"]] = rng.uniform(0.1, 10.0), rng.uniform(0.1, 3.0)
+        p[play["s_c"]] = rng.uniform(0.0, 3.0)
+        p[play["shape"]][:4] = rng.uniform(-0.1, 0.1, 4)     # a rigid shape, not a circle
         lam_f, lam_g = rng.uniform(0.5, 2.0), rng.uniform(-3.0, 3.0, prob.n_g)
         if contact:           # random node pairs in some slots, the others unused
             for side in ("L",) if symmetric else ("L", "R"):
@@ -51,10 +56,12 @@ def test_closed_form_hessian_equals_automatic(area, symmetric, contact):
         assert np.allclose(upper, np.triu(theirs), rtol=0, atol=1e-10 * np.abs(theirs).max())
 
 
-@pytest.mark.parametrize(("symmetric", "f"), [(True, 0.3), (False, 0.3), (True, 0.02)])
-def test_solutions_with_either_hessian_agree(symmetric, f):
+@pytest.mark.parametrize(("k", "symmetric", "f"), [(1.0, True, 0.3), (1.0, False, 0.3),
+                                                (1.0, True, 0.02), (math.inf, True, 0.3),
+                                                (math.inf, False, 0.3)])
+def test_solutions_with_either_hessian_agree(k, symmetric, f):
     """At f = 0.02 the membrane presses on the concave flat side: non-penetration rows bind."""
-    particle = nlp.Particle(0.8, 1.0)
+    particle = nlp.Particle(0.8, k)
     states = [nlp.solve_state(particle, 1.0, f, symmetric=symmetric,
                               numerics=nlp.Numerics(modes=20, hessian=h))
               for h in ("analytic", "casadi")]
