@@ -58,6 +58,10 @@ CONTACT_REACH = 0.3
 SLOTS = 8
 #: Harmonics of a rigid shape's tangent angle Psi(s) = s + sum b_m sin(2 m s).
 SHAPE_MODES = 40
+#: From this many modes a rigid particle's NLP uses the closed-form Hessian (hessian="auto"):
+#: rigid v = 0.8 profiles took 1.15 / 1.33 / 1.84 s with it and 0.99 / 1.23 / 2.07 s with
+#: CasADi's at modes 20 / 40 / 80 (bench/profile.py, one core).
+RIGID_ANALYTIC_MODES = 64
 #: Membrane nodes closer than this (arclength, a) to the contact edge are not tested for contact.
 EDGE_GAP = 0.01
 
@@ -73,10 +77,13 @@ class Numerics:
         outer: ``"tail"`` or ``"paper"`` (module docstring).
         outer_length: length of each Fourier near segment for ``outer="tail"`` (a).
         projection: horizontal projection of each outer membrane for ``outer="paper"`` (a).
-        hessian: ``"analytic"`` (default): the Lagrangian Hessian in closed form
-            (:mod:`nlp.hessian`) for ``outer="tail"`` (for a rigid particle, the rows of its
-            rotation and contact position from CasADi), CasADi's for ``outer="paper"``;
-            ``"casadi"``: always CasADi's.
+        hessian: where the Lagrangian Hessian comes from: ``"analytic"``: in closed form
+            (:mod:`nlp.hessian`; for a rigid particle the rows of its rotation and contact
+            position from CasADi), ``"casadi"``: CasADi's automatic one, ``"auto"``
+            (default): analytic for elastic particles and for rigid ones from
+            ``RIGID_ANALYTIC_MODES`` modes (below, the rigid hybrid's Python overhead
+            outweighs CasADi's small Hessian: bench/README.md). The paper's basis
+            (``outer="paper"``) always uses CasADi's.
     """
 
     modes: int = 80
@@ -84,7 +91,7 @@ class Numerics:
     outer: str = "tail"
     outer_length: float = 3.0
     projection: float = 20.0
-    hessian: str = "analytic"
+    hessian: str = "auto"
 
     def __post_init__(self) -> None:
         check_modes(self.modes)
@@ -95,8 +102,9 @@ class Numerics:
             object.__setattr__(self, "nodes", nodes)
         if self.outer not in ("tail", "paper"):
             raise ValueError(f"outer must be 'tail' or 'paper', got {self.outer!r}")
-        if self.hessian not in ("analytic", "casadi"):
-            raise ValueError(f"hessian must be 'analytic' or 'casadi', got {self.hessian!r}")
+        if self.hessian not in ("auto", "analytic", "casadi"):
+            raise ValueError(f"hessian must be 'auto', 'analytic' or 'casadi', got "
+                             f"{self.hessian!r}")
         if not self.outer_length > 0 or not self.projection > 0:
             raise ValueError("outer_length and projection must be > 0")
 
@@ -331,7 +339,9 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
         },
     }
     hessian = None
-    if numerics.hessian == "analytic" and numerics.outer == "tail":
+    analytic = numerics.hessian == "analytic" or (
+        numerics.hessian == "auto" and (kind == "elastic" or n >= RIGID_ANALYTIC_MODES))
+    if analytic and numerics.outer == "tail":
         psi = {"L": psiL, "R": psiR}
         quad = {"L": (alpha_L - bL) ** 2 + ca.dot(reg.j2, var["mL"] ** 2),
                 "R": (bR - alpha_R) ** 2 + ca.dot(reg.j2, var["mR"] ** 2)}

@@ -24,7 +24,7 @@ def _ad_hessian(prob) -> ca.Function:
 @pytest.mark.parametrize(("kind", "area"), [("elastic", True), ("elastic", False),
                                             ("rigid", False)])
 def test_closed_form_hessian_equals_automatic(kind, area, symmetric, contact):
-    num = nlp.Numerics(modes=12)
+    num = nlp.Numerics(modes=12, hessian="analytic")
     prob = problem(kind, area, symmetric, num, contact)
     assert prob.hessian is not None
     ref = _ad_hessian(prob)
@@ -75,3 +75,13 @@ def test_solutions_with_either_hessian_agree(k, symmetric, f):
 def test_hessian_option_is_checked():
     with pytest.raises(ValueError, match="hessian"):
         nlp.Numerics(hessian="exact")
+
+
+def test_auto_hessian_choice():
+    """Closed form for elastic particles at any modes, for rigid ones from 64 modes."""
+    for kind, area, modes, analytic in (("elastic", True, 12, True), ("rigid", False, 12, False),
+                                        ("rigid", False, 64, True)):
+        prob = problem(kind, area, True, nlp.Numerics(modes=modes), False)
+        assert (prob.hessian is not None) == analytic
+    assert problem("elastic", True, True, nlp.Numerics(modes=12, outer="paper"),
+                   False).hessian is None
