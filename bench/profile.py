@@ -12,7 +12,7 @@ changed): ``nlp.continuation.solve_state`` (states attempted by the continuation
 Writes the section "Profiles" of bench/README.md.
 
 Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/profile.py [--modes 20 40 80] [--repeats 3]
-[--no-readme]``; about a minute in all.
+[--no-readme] [--no-fsteps]``; about two minutes in all.
 """
 
 from __future__ import annotations
@@ -33,6 +33,8 @@ from nlp import state as nstate
 
 CASES = {"elastic": nlp.Particle(0.8, 1.0), "rigid": nlp.Particle(0.8, math.inf)}
 F_STEP = 0.01
+#: Output grids of the "cost vs f step" table (at the largest modes measured).
+F_STEPS = (0.04, 0.02, 0.01, 0.005)
 #: Further functions timed when the installed nlp has them (called outside nlp.state._solve):
 #: the continuation's full-wrapping test and the second-order test of symmetric states.
 TIMED = {"touch": (ncont, "_touching"), "stability": (ncont, "symmetric_state_unstable")}
@@ -46,7 +48,8 @@ def clear_caches() -> None:
         basis.cache_clear()
 
 
-def run_profile(particle: nlp.Particle, modes: int, fresh: bool) -> dict:
+def run_profile(particle: nlp.Particle, modes: int, fresh: bool,
+                f_step: float = F_STEP) -> dict:
     """One profile with its counters and a time breakdown; ``fresh``: from empty caches (so
     it includes building the NLPs), else with the NLPs of an earlier run (as in a sweep)."""
     count = {"calls": 0, "failed": 0, "builds": 0, "t_build": 0.0}
@@ -123,7 +126,7 @@ def run_profile(particle: nlp.Particle, modes: int, fresh: bool) -> dict:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             t0 = time.perf_counter()
-            prof = ncont.energy_profile(particle, C.SIGMA, f_step=F_STEP,
+            prof = ncont.energy_profile(particle, C.SIGMA, f_step=f_step,
                                         numerics=nlp.Numerics(modes=modes))
             wall = time.perf_counter() - t0
     finally:
@@ -145,6 +148,8 @@ def main() -> None:
     ap.add_argument("--modes", type=int, nargs="*", default=list(C.MODES))
     ap.add_argument("--repeats", type=int, default=3, help="runs with the solvers built")
     ap.add_argument("--no-readme", action="store_true")
+    ap.add_argument("--no-fsteps", dest="fsteps", action="store_false",
+                    help="skip the cost-vs-f-step table")
     args = ap.parse_args()
     info = C.machine()
     results = []
@@ -164,6 +169,23 @@ def main() -> None:
                   f"empty caches, {r['rows']} rows, "
                   f"{r['calls']} solve_state, {r['ipopt']} Ipopt solves "
                   f"({r['contact']} with contact rows), f_full {r['f_full']}", flush=True)
+    step_rows = []
+    if args.fsteps:
+        modes = max(args.modes)
+        for name, particle in CASES.items():
+            run_profile(particle, modes, fresh=False)          # builds its NLPs, not recorded
+            for f_step in F_STEPS:
+                r = run_profile(particle, modes, fresh=False, f_step=f_step)
+                per_branch = r["per_branch"]
+                step_rows.append([name, modes, f_step, r["rows"], r["calls"], r["ipopt"],
+                                  r["iters"], f"{r['wall']:.2f}",
+                                  C.ms(r["wall"] / max(r["rows"], 1), 1),
+                                  " / ".join(f"{per_branch.get(b, 0)}" for b in r["stops"])])
+                print(f"{name:7s} modes {modes} f_step {f_step}: {r['wall']:.2f} s, "
+                      f"{r['rows']} rows", flush=True)
+    steps = C.md_table(["profile", "modes", "f_step", "rows", "solve_state calls",
+                        "Ipopt solves", "Ipopt it", "wall s", "ms per row",
+                        "rows per branch"], step_rows)
     main_rows = [[r["case"], r["modes"], f"{r['wall']:.2f}", r["n_runs"],
                   f"{r['wall_fresh']:.2f}", f"{r['build_fresh']:.2f} ({r['builds_fresh']})",
                   r["rows"], r["calls"], r["failed"], f"{r['ipopt']} ({r['contact']})",
@@ -219,6 +241,8 @@ def main() -> None:
     print()
     print(growth)
     print()
+    print(steps)
+    print()
     print(split)
     print()
     print(branches)
@@ -270,6 +294,13 @@ full NLP's Hessian; "n/a" if the installed nlp has none); **rest** = wall minus 
 How the cost grows with modes:
 
 {growth}
+
+How the cost grows with the number of f steps (the same profiles on output grids of f_step
+0.04 … 0.005, solvers built, one run each; "rows per branch" in the order of the branch table
+below). The sub-steps of the adaptive continuation, the bisection for full wrapping and the
+asymmetric seeds do not scale with the grid, so halving f_step costs less than twice:
+
+{steps}
 
 Branches: rows, f_full (`Profile.f_full`; – = the branch does not reach full wrapping) and why
 it ended (`Profile.stops`):
