@@ -342,37 +342,10 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
     analytic = numerics.hessian == "analytic" or (
         numerics.hessian == "auto" and (kind == "elastic" or n >= RIGID_ANALYTIC_MODES))
     if analytic and numerics.outer == "tail":
-        psi = {"L": psiL, "R": psiR}
-        quad = {"L": (alpha_L - bL) ** 2 + ca.dot(reg.j2, var["mL"] ** 2),
-                "R": (bR - alpha_R) ** 2 + ca.dot(reg.j2, var["mR"] ** 2)}
-        rows, aux, z_index = {}, None, ()
-        if kind == "elastic":
-            psi.update({"3": psi3, "1": psi1})
-            quad.update({"3": (aR - aL) ** 2 + ca.dot(reg.j2, var["a3"] ** 2),
-                         "1": (aL - aR) ** 2 + ca.dot(reg.j2, var["a1"] ** 2)})
-            rows = {"x": 0} if symmetric else {"x": 0, "z": 1}
-            if area:
-                rows["area"] = len(rows)
-        else:
-            # the particle's own variables enter nonlinearly: their Hessian rows from CasADi
-            lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
-            z_index = () if symmetric else (lay["theta"].start, lay["s0"].start)
-            rows_z = ca.MX(1, 1)
-            if z_index:
-                grad = ca.gradient(lam_f * energy + ca.dot(lam_g, g), w)
-                rows_z = ca.jacobian(ca.vertcat(*[grad[i] for i in z_index]), w)
-            aux = ca.Function("hess_aux", [w, p, lam_f, lam_g], [psiL, psiR, psi1, rows_z])
-        rows_contact = None
-        if contact:
-            sides = ("L",) if symmetric else ("L", "R")
-            rows_contact = {"slots": SLOTS, "sides": sides, "row0": n_eq,
-                            "M": {side: play[f"M_{side}"] for side in sides},
-                            "P": {side: play[f"P_{side}"] for side in sides}}
-        p0 = np.zeros(n_p)
-        p0[play["f"]], p0[play["k"]], p0[play["sigma"]], p0[play["v"]] = 0.5, 1.0, 1.0, 1.0
-        hessian = ClosedFormHessian(
-            f"hess_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", w, p, p0, play, reg,
-            psi, quad, (bL, bR), (lL, lR), rows, int(g.numel()), rows_contact, aux, z_index)
+        angles = {"L": psiL, "R": psiR, "3": psi3, "1": psi1}
+        edges = {"aL": aL, "aR": aR, "bL": bL, "bR": bR}
+        hessian = _closed_form_hessian(kind, area, symmetric, contact, w, p, play, lay, reg,
+                                       var, angles, edges, energy, g, n_eq)
         opts["hess_lag"] = hessian
     solver = ca.nlpsol(f"state_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", "ipopt",
                        nlp, opts)
@@ -385,6 +358,50 @@ def problem(kind: str, area: bool, symmetric: bool, numerics: Numerics,
                    reduce, lay,
                    int(w.numel()), int(g.numel()), slice(n_eq, int(g.numel())), contact, n_p, reg,
                    node_xy, *_reduced_bounds(lay, numerics, reduce), hessian)
+
+
+def _closed_form_hessian(kind: str, area: bool, symmetric: bool, contact: bool, w: ca.MX,
+                         p: ca.MX, play: dict, lay: dict, reg: SineRegion, var: dict,
+                         angles: dict, edges: dict, energy: ca.MX, g: ca.MX,
+                         n_eq: int) -> ClosedFormHessian:
+    """The callback giving Ipopt this NLP's Lagrangian Hessian (nlp.hessian): the regions'
+    ``angles`` at the nodes, the edge angles (``aL``, ``aR`` of the particle, ``bL``, ``bR`` at
+    the far ends), the bending forms, the constraint rows and, for a rigid particle, a CasADi
+    Function for what depends on its rotation and contact position."""
+    aL, aR, bL, bR = (edges[key] for key in ("aL", "aR", "bL", "bR"))
+    psi = {"L": angles["L"], "R": angles["R"]}
+    quad = {"L": (aL - bL) ** 2 + ca.dot(reg.j2, var["mL"] ** 2),
+            "R": (bR - aR) ** 2 + ca.dot(reg.j2, var["mR"] ** 2)}
+    rows, aux, z_index = {}, None, ()
+    if kind == "elastic":
+        psi.update({"3": angles["3"], "1": angles["1"]})
+        quad.update({"3": (aR - aL) ** 2 + ca.dot(reg.j2, var["a3"] ** 2),
+                     "1": (aL - aR) ** 2 + ca.dot(reg.j2, var["a1"] ** 2)})
+        rows = {"x": 0} if symmetric else {"x": 0, "z": 1}
+        if area:
+            rows["area"] = len(rows)
+    else:
+        # the particle's own variables enter nonlinearly: their Hessian rows from CasADi
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
+        z_index = () if symmetric else (lay["theta"].start, lay["s0"].start)
+        rows_z = ca.MX(1, 1)
+        if z_index:
+            grad = ca.gradient(lam_f * energy + ca.dot(lam_g, g), w)
+            rows_z = ca.jacobian(ca.vertcat(*[grad[i] for i in z_index]), w)
+        aux = ca.Function("hess_aux", [w, p, lam_f, lam_g],
+                          [angles["L"], angles["R"], angles["1"], rows_z])
+    rows_contact = None
+    if contact:
+        sides = ("L",) if symmetric else ("L", "R")
+        rows_contact = {"slots": SLOTS, "sides": sides, "row0": n_eq,
+                        "M": {side: play[f"M_{side}"] for side in sides},
+                        "P": {side: play[f"P_{side}"] for side in sides}}
+    p0 = np.zeros(int(p.numel()))
+    p0[play["f"]], p0[play["k"]], p0[play["sigma"]], p0[play["v"]] = 0.5, 1.0, 1.0, 1.0
+    return ClosedFormHessian(
+        f"hess_{kind}_{int(area)}_{int(symmetric)}_{int(contact)}", w, p, p0, play, reg, psi,
+        quad, (bL, bR), (var["len_L"], var["len_R"]), rows, int(g.numel()), rows_contact, aux,
+        z_index)
 
 
 # ----------------------------------------------------------------------------- the State
@@ -519,6 +536,7 @@ def _bounds(prob: Problem) -> tuple[np.ndarray, np.ndarray]:
 
 def _reduced_bounds(lay: dict[str, slice], num: Numerics,
                     reduce: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds of :func:`_bounds`, computed once per NLP (read-only arrays)."""
     lo = np.full(_size(lay), -np.inf)
     hi = np.full(_size(lay), np.inf)
     if num.outer == "tail":
