@@ -1,11 +1,14 @@
 """Continuation in the wrapping degree f: energy profiles with their branches.
 
 Every branch is followed on the common output grid f_k = f_start + k f_step (so branches can be
-compared row by row); between grid points the step adapts: a secant predictor from the last two
-states, and halving of the step (down to ``MIN_STEP``) when a solve fails or the state jumps.
+compared row by row); between grid points the step adapts: a quadratic predictor from the last
+three states, and halving of the step (down to ``MIN_STEP``) when a solve fails or the state
+jumps (:func:`_jumped`, which includes dE_el/df = pi gamma_eq failing between the two states).
 A branch ends at full wrapping, located by bisection on "the left and right outer membranes
-touch" to ``F_TOL`` (model.md §6), or where it ceases to exist (it merges into another branch,
-or the solver fails at the smallest step).
+touch" to ``F_TOL`` (model.md §6), or where it ceases to exist: it merges into another branch,
+it ends at a fold (the smallest step still jumps), or the solver fails at the smallest step. A
+jump down to a lower state at a fold is a snap-through: the branch goes on from the lower state
+(``Branch.snaps``, reported in the stops), unless that state belongs to another branch.
 
 Branches (model.md §8): the two mirror-symmetric states of a rod, with its flat side (contact
 centred at s = pi/2 of the free contour) or its tip (s = 0) on the membrane, and the asymmetric
