@@ -1,16 +1,18 @@
-"""The Lagrangian Hessian of the plain elastic NLP in closed form, as a CasADi callback.
+"""The Lagrangian Hessian of a wrapping state's NLP in closed form, as a CasADi callback.
 
-Ipopt spends most of a warm-started solve evaluating the Hessian of the Lagrangian; CasADi's
+Ipopt spent most of a warm-started solve evaluating the Hessian of the Lagrangian; CasADi's
 automatic one needs one sweep of the gradient graph per colour (~ modes colours, each a few
-dense node-by-mode products without BLAS). Every tangent angle here is affine in the decision
-variables, psi_r = P_r w + c_r at the nodes of region r, so the Hessian has the closed form
+dense node-by-mode products without BLAS). Every tangent angle of the elastic NLP is affine in
+the decision variables, psi_r = P_r w + c_r at the nodes of region r, so the Hessian has the
+closed form
 
     H = sum_r P_r^T G_r P_r  +  (area: region 1 - region 3 rank-two coupling)
         + lam_f (sum_r b_r Q_r + tail'' t t^T),
 
 with G_r a nodes x nodes matrix of the local terms (diagonal, plus the area's cumulative-x
 coupling C), Q_r the constant Hessians of the bending quadratic forms and b_r their
-coefficients. Evaluated with BLAS products it costs ~0.1-0.2 ms at modes = 80 against ~2 ms.
+coefficients. Evaluated with BLAS products it costs 0.37 ms (symmetric NLP) / 0.56 ms (full)
+at modes = 80 against 1.8 / 2.2 ms for CasADi's.
 
 A non-penetration row g = a sin(t) - b cos(t) (a, b: membrane node minus particle node, t: the
 particle's angle there) adds, since a and b are sums of l D_r . cos/sin(psi_r) over regions, a
@@ -39,8 +41,8 @@ TWO_PI = 2.0 * math.pi
 
 
 def _constant(expr, w: ca.MX, p: ca.MX, p0: np.ndarray) -> np.ndarray:
-    """Value of ``expr`` at w = 0, p = p0 (used for expressions constant in both, or whose
-    entries used are)."""
+    """Value of ``expr`` at w = 0, p = p0: for expressions (or the entries of them used)
+    that depend on neither."""
     return np.array(ca.Function("const", [w, p], [expr])(np.zeros(w.numel()), p0))
 
 
