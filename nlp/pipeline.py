@@ -158,10 +158,8 @@ def _figures(case: Case, out: Path, profiles: pd.DataFrame, shapes: pd.DataFrame
             for fut in [pool.submit(_render, build, args, paths[name])
                         for name, build, args in tasks]:
                 fut.result()
-    order = ["profiles", "shapes", "energy", "phase_diagram", "coexistence", "rigid_wrapping",
-             "same_area", "orientation", "phase_map"]
-    for name in sorted(paths, key=order.index):
-        written[name + ".png"] = paths[name]
+    for name, path in paths.items():
+        written[name + ".png"] = path
 
 
 def _render(build: Callable, args: tuple, path: Path) -> Path:

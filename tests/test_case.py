@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 import re
 from pathlib import Path
@@ -10,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from _helpers import nested_copy
 
 from nlp.case import (
     Case,
@@ -38,17 +38,7 @@ DELETE = object()
 
 def case_with(**changes: object) -> dict:
     """A copy of BASE with keys set; ``a__b=x`` sets data["a"]["b"], the value DELETE removes."""
-    data = copy.deepcopy(BASE)
-    for dotted, value in changes.items():
-        *parents, last = dotted.split("__")
-        node = data
-        for p in parents:
-            node = node.setdefault(p, {})
-        if value is DELETE:
-            node.pop(last, None)
-        else:
-            node[last] = value
-    return data
+    return nested_copy(BASE, DELETE, **changes)
 
 
 def refused(data: object, path: str, source: str = "<case>") -> re.Match:

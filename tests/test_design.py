@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 import re
 import subprocess
@@ -13,6 +12,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from _helpers import nested_copy
 
 from nlp import phases
 from nlp.case import CaseError, DesignSpec, load_case, parse_case
@@ -40,17 +40,7 @@ ANCHOR = {
 
 def with_(base: dict, **changes: object) -> dict:
     """A copy of ``base`` with ``a__b=x`` setting data["a"]["b"] (None deletes the key)."""
-    data = copy.deepcopy(base)
-    for dotted, value in changes.items():
-        *parents, last = dotted.split("__")
-        node = data
-        for p in parents:
-            node = node.setdefault(p, {})
-        if value is None:
-            node.pop(last, None)
-        else:
-            node[last] = value
-    return data
+    return nested_copy(base, None, **changes)
 
 
 def refused(data: dict, path: str) -> str:
