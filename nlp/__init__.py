@@ -18,7 +18,7 @@ import importlib  # noqa: E402
 # Loaded on first use (PEP 562): `import nlp.figures` and `nlp plot` must not load CasADi.
 _LAZY = {"phases": ".phases", "Profile": ".continuation", "energy_profile": ".continuation",
          "FreeShape": ".free_shape", "free_shape": ".free_shape", "Particle": ".particle",
-         "Numerics": ".state", "State": ".state", "solve_state": ".state"}
+         "Numerics": ".numerics", "State": ".state", "solve_state": ".state"}
 
 __all__ = ["FreeShape", "Numerics", "Particle", "Profile", "State", "energy_profile",
            "free_shape", "phases", "solve_state"]

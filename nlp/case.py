@@ -33,6 +33,7 @@ from typing import Any, NoReturn
 import numpy as np
 import yaml
 
+from .numerics import Numerics
 from .units import PhysicalUnits, UnitsError
 from .validation import (
     F_START_MAX,
@@ -163,94 +164,100 @@ class DesignSpec:
 
 
 @dataclass(frozen=True)
-class Case:
-    """A validated case. Reduced units throughout (docs/model.md §1).
+class Wrapping:
+    """The ``wrapping:`` block: the f grid from ``f_start`` in steps of ``f_step`` (f: the
+    wrapped fraction of the contour, planar, or of the area, axisymmetric), the f values whose
+    shapes are written (``shapes_at``) and the planar branches followed (``auto`` |
+    ``symmetric``)."""
 
-    ``reduced_areas``: v values (None = no area constraint); for ``shape == "ellipse"`` the
-    reduced areas of the ellipses, aligned with ``aspect_ratios``. ``stiffness_ratios``: k values,
-    ``math.inf`` = rigid. ``tensions``: sigma-bar values. ``adhesion``: gamma-bar values for
-    energy curves. ``phase_gammas``: gamma-bar grid of phase maps. ``units``: the physical
-    inputs when the case had a ``units:`` block, else None. ``path``: the case file, if any.
-    ``design``: the ``design:`` block, if any (then ``reduced_areas`` is its coarse grid and
-    there is exactly one k, sigma-bar and gamma-bar).
+    f_step: float = 0.01
+    f_start: float = 0.01
+    shapes_at: tuple[float, ...] = ()
+    branches: str = "auto"
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """What a run makes of its profiles besides the profile tables: energy curves at the
+    gamma-bar values ``adhesion`` (``adhesion:``) and phase maps on the gamma-bar grid
+    ``phase_gammas`` (``phases.gamma``; empty: no phase map)."""
+
+    adhesion: tuple[float, ...] = ()
+    phase_gammas: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class Execution:
+    """The ``execution:`` block: worker processes (None: not given; the CLI then uses every
+    core) and a Dask scheduler address (None: local processes)."""
+
+    workers: int | None = None
+    scheduler: str | None = None
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case, made of the library's own objects, one per block of the case file.
+    Reduced units throughout (docs/model.md §1).
+
+    Attributes:
+        name, description: the case's name (its output folder) and one line about it.
+        particles: the ``particle:`` blocks, in the file's order (a list gives several).
+        tensions: sigma-bar values (``membrane.tension``).
+        wrapping: the f grid and what is followed along it (:class:`Wrapping`).
+        numerics: the discretisation (:class:`nlp.numerics.Numerics`; axisymmetric points
+            use its ``modes`` only).
+        outputs: energy-curve and phase-map gamma-bar values (:class:`Outputs`).
+        execution: where the profiles are computed (:class:`Execution`).
+        geometry: ``planar`` (the 2D model) or ``axisymmetric`` (particles of revolution).
+        units: the physical inputs of a ``units:`` block, else None.
+        design: the ``design:`` block, if any (then the one particle block's v values are its
+            coarse grid, with exactly one k, sigma-bar and gamma-bar).
+        path: the case file, if any.
     """
 
     name: str
-    reduced_areas: tuple[float | None, ...]
-    stiffness_ratios: tuple[float, ...]
+    particles: tuple[ParticleBlock, ...]
     tensions: tuple[float, ...]
-    f_step: float
-    f_start: float
-    modes: int
-    outer: str
-    description: str = ""
-    shape: str = "free"
-    aspect_ratios: tuple[float, ...] = ()
-    adhesion: tuple[float, ...] = ()
-    shapes_at: tuple[float, ...] = ()
-    branches: str = "auto"
-    phase_gammas: tuple[float, ...] = ()
-    #: worker processes (``execution.workers``); None: not given (the CLI then uses all cores)
-    workers: int | None = None
-    #: Dask scheduler address (``execution.scheduler``), or None for local processes
-    scheduler: str | None = None
-    units: PhysicalUnits | None = None
-    path: Path | None = field(default=None, compare=False)
-    #: further particle blocks (``particle:`` given as a list): (shape, vs, ks, aspect ratios)
-    more_particles: tuple = ()
-    design: DesignSpec | None = None
-    #: ``planar`` (default) or ``axisymmetric``: then ``shape`` is sphere | spheroid | vesicle,
-    #: ``reduced_areas`` the reduced volumes, ``aspect_ratios`` q (spheroids) and
-    #: ``families`` the vesicle families (aligned with reduced_areas; None for spheroids)
+    wrapping: Wrapping
+    numerics: Numerics
+    outputs: Outputs = Outputs()
+    execution: Execution = Execution()
     geometry: str = "planar"
-    families: tuple = ()
-    #: Ipopt options of ``numerics.ipopt`` as sorted (name, value) pairs (planar only; empty:
-    #: the defaults of nlp.state.ipopt_options)
-    ipopt: tuple[tuple[str, float | int], ...] = ()
+    description: str = ""
+    units: PhysicalUnits | None = None
+    design: DesignSpec | None = None
+    path: Path | None = field(default=None, compare=False)
 
     @property
     def output_dir(self) -> Path:
         """Default output directory, ``results/<name>`` (relative to the working directory)."""
         return Path("results") / self.name
 
-    @property
-    def blocks(self) -> tuple[ParticleBlock, ...]:
-        """The particle blocks of the case file, in its order (the first one's values are the
-        flat fields ``shape``, ``reduced_areas``, ..., the others ``more_particles``)."""
-        first = ParticleBlock(self.shape, self.reduced_areas, self.stiffness_ratios,
-                              self.aspect_ratios, self.families)
-        return (first, *(ParticleBlock(*block) for block in self.more_particles))
-
-    def numerics_inputs(self) -> dict[str, Any]:
-        """The keyword arguments of the planar points' ``nlp.state.Numerics`` (light: no
-        CasADi): ``modes``, ``outer`` and, when the case sets any, ``ipopt``. The profile's
-        solver and its cache key are both made from it."""
-        out: dict[str, Any] = {"modes": self.modes, "outer": self.outer}
-        if self.ipopt:
-            out["ipopt"] = self.ipopt
-        return out
-
     def sweep(self) -> list[SweepPoint]:
         """Every (v, k, sigma-bar[, aspect ratio]) point: per particle block, v (or aspect
         ratio) outer, then k, then sigma-bar, each in the order of the case file."""
-        points = [p for block in self.blocks for p in block.points(self.tensions, self.geometry)]
+        points = [p for block in self.particles
+                  for p in block.points(self.tensions, self.geometry)]
         return list(dict.fromkeys(points))  # a point given twice is computed once
 
     def cache_inputs(self, point: SweepPoint) -> dict[str, Any]:
-        """The inputs that determine ``point``'s profile, for ``ProfileCache.key(**inputs)``
-        (planar points: exactly the keys they always had, so their cache keys do not change)."""
+        """The inputs that determine ``point``'s profile, for ``ProfileCache.key(**inputs)``:
+        the point, the wrapping block and the numerics a case can set (modes; planar: outer
+        and Ipopt options, these only when set, so that keys made before they could be set
+        stay valid)."""
+        w, n = self.wrapping, self.numerics
+        grid = {"f_step": w.f_step, "f_start": w.f_start, "shapes_at": list(w.shapes_at)}
         if point.geometry == "axisymmetric":
             return {"geometry": point.geometry, "v": point.v, "k": point.k,
                     "sigma": point.sigma, "aspect_ratio": point.aspect_ratio,
-                    "family": point.family, "f_step": self.f_step, "f_start": self.f_start,
-                    "modes": self.modes, "shapes_at": list(self.shapes_at)}
-        numerics = self.numerics_inputs()
-        if "ipopt" in numerics:    # only when set: the default keys stay as they were
-            numerics["ipopt"] = dict(numerics["ipopt"])
+                    "family": point.family, "modes": n.modes, **grid}
+        numerics: dict[str, Any] = {"modes": n.modes, "outer": n.outer}
+        if n.ipopt:
+            numerics["ipopt"] = dict(n.ipopt)
         return {"v": point.v, "k": point.k, "sigma": point.sigma,
-                "aspect_ratio": point.aspect_ratio, "shape": point.shape,
-                "f_step": self.f_step, "f_start": self.f_start, **numerics,
-                "branches": self.branches, "shapes_at": list(self.shapes_at)}
+                "aspect_ratio": point.aspect_ratio, "shape": point.shape, **numerics,
+                "branches": w.branches, **grid}
 
     def physical_columns(self, sigma: float, gamma: float | None = None) -> dict[str, float]:
         """Physical-unit columns for a table row at reduced tension ``sigma`` (and adhesion
@@ -408,29 +415,26 @@ def parse_case(data: Mapping[str, Any], source: str = "<case>", path: Path | Non
     if geometry == "axisymmetric":
         return _parse_axisymmetric(src, top, path)
     design = _design(src, top)
-    (shape, vs, ks, qs), *more = _particles(
-        src, top["particle"], design.grid_points() if design else None)
+    particles = tuple(ParticleBlock(*block) for block in _particles(
+        src, top["particle"], design.grid_points() if design else None))
     units = _units(src, top.get("units"))
-    f_step, f_start, shapes_at, branches = _wrapping(src, top.get("wrapping"))
     modes, outer = _numerics(src, top.get("numerics"))
-    ipopt = _ipopt(src, top.get("numerics"))
-    workers, scheduler = _execution(src, top.get("execution"))
     case = Case(
         name=_name(src, top["name"]),
         description=_text(src, "description", top.get("description", "")),
-        shape=shape, reduced_areas=vs, stiffness_ratios=ks, aspect_ratios=qs,
+        particles=particles,
         tensions=_tensions(src, top.get("membrane"), units),
-        adhesion=_adhesion(src, top.get("adhesion", _MISSING), units),
-        f_step=f_step, f_start=f_start, shapes_at=shapes_at, branches=branches,
-        modes=modes, outer=outer, ipopt=ipopt,
-        phase_gammas=_phases(src, top.get("phases")),
-        workers=workers, scheduler=scheduler,
-        units=units, path=path, more_particles=tuple(more), design=design,
+        wrapping=_wrapping(src, top.get("wrapping")),
+        numerics=Numerics(modes=modes, outer=outer, ipopt=_ipopt(src, top.get("numerics"))),
+        outputs=Outputs(adhesion=_adhesion(src, top.get("adhesion", _MISSING), units),
+                        phase_gammas=_phases(src, top.get("phases"))),
+        execution=_execution(src, top.get("execution")),
+        units=units, path=path, design=design,
     )
     if design is not None:
         _check_design_values(src, top, case)
-    blocks = [(vs, ks), *((m[1], m[2]) for m in more)]
-    profiles = sum(len(v) * len(k) for v, k in blocks) * len(case.tensions)  # before building
+    profiles = sum(len(b.reduced_areas) * len(b.stiffness_ratios)
+                   for b in particles) * len(case.tensions)
     if profiles > MAX_PROFILES:
         _fail(src, "particle", "sweep too large (reduced_area x stiffness_ratio x tension)",
               f"{profiles} profiles", f"at most {MAX_PROFILES} profiles")
@@ -542,20 +546,18 @@ def _parse_axisymmetric(src: str, top: Mapping[str, Any], path: Path | None) -> 
     if isinstance(wrapping, Mapping) and "branches" in wrapping:
         _fail(src, "wrapping.branches", "planar only (axisymmetric branches are found by the "
               "continuation itself)", wrapping["branches"], "leave it out")
-    f_step, f_start, shapes_at, branches = _wrapping(src, wrapping)
-    modes, outer = _numerics(src, top.get("numerics"), "axisymmetric")
-    workers, scheduler = _execution(src, top.get("execution"))
-    (shape, vs, ks, qs, fams), *more = blocks
+    modes, _ = _numerics(src, top.get("numerics"), "axisymmetric")
     case = Case(
         name=_name(src, top["name"]),
         description=_text(src, "description", top.get("description", "")),
-        shape=shape, reduced_areas=vs, stiffness_ratios=ks, aspect_ratios=qs, families=fams,
+        particles=tuple(ParticleBlock(*block) for block in blocks),
         tensions=_tensions(src, membrane, units),
-        adhesion=_adhesion(src, top.get("adhesion", _MISSING), units),
-        f_step=f_step, f_start=f_start, shapes_at=shapes_at, branches=branches,
-        modes=modes, outer=outer, phase_gammas=_phases(src, top.get("phases")),
-        workers=workers, scheduler=scheduler, units=units, path=path,
-        more_particles=tuple(more), geometry="axisymmetric",
+        wrapping=_wrapping(src, wrapping),
+        numerics=Numerics(modes=modes),
+        outputs=Outputs(adhesion=_adhesion(src, top.get("adhesion", _MISSING), units),
+                        phase_gammas=_phases(src, top.get("phases"))),
+        execution=_execution(src, top.get("execution")),
+        units=units, path=path, geometry="axisymmetric",
     )
     profiles = sum(len(b[1]) * len(b[2]) for b in blocks) * len(case.tensions)
     if profiles > MAX_PROFILES:
@@ -862,7 +864,7 @@ def _adhesion(src: str, raw: Any, units: PhysicalUnits | None) -> tuple[float, .
     return _values(src, "adhesion", raw, _SPECS["gamma"], allow_empty=True, limit=MAX_GAMMAS)
 
 
-def _wrapping(src: str, raw: Any) -> tuple[float, float, tuple[float, ...], str]:
+def _wrapping(src: str, raw: Any) -> Wrapping:
     w = _mapping(src, "wrapping", {} if raw is None else raw, _WRAPPING)
     f_step = _number(src, "wrapping.f_step", w.get("f_step", 0.01), _SPECS["f_step"])
     f_start = _number(src, "wrapping.f_start", w.get("f_start", f_step), _SPECS["f_start"])
@@ -876,7 +878,7 @@ def _wrapping(src: str, raw: Any) -> tuple[float, float, tuple[float, ...], str]
               f"at most {MAX_F_STEPS} steps, e.g. f_step >= {1.0 / MAX_F_STEPS:g}")
     branches = _choice(src, "wrapping.branches", w.get("branches", "auto"),
                        ("auto", "symmetric"))
-    return f_step, f_start, shapes_at, branches
+    return Wrapping(f_step=f_step, f_start=f_start, shapes_at=shapes_at, branches=branches)
 
 
 def _numerics(src: str, raw: Any, geometry: str = "planar") -> tuple[int, str]:
@@ -913,11 +915,10 @@ def _phases(src: str, raw: Any) -> tuple[float, ...]:
     return _values(src, "phases.gamma", ph["gamma"], _SPECS["gamma"], limit=MAX_GAMMAS)
 
 
-def _execution(src: str, raw: Any) -> tuple[int | None, str | None]:
-    """(workers or None if not given, Dask scheduler address or None) of the ``execution``
-    block."""
+def _execution(src: str, raw: Any) -> Execution:
+    """The ``execution`` block (workers None if not given, scheduler None: local)."""
     if raw is None:
-        return None, None
+        return Execution()
     ex = _mapping(src, "execution", raw, ("workers", "scheduler"))
     workers = ex.get("workers")
     if workers is not None:
@@ -929,7 +930,7 @@ def _execution(src: str, raw: Any) -> tuple[int | None, str | None]:
             scheduler = check_scheduler_address(scheduler)
         except ValueError as err:
             _fail(src, "execution.scheduler", str(err), scheduler, SCHEDULER_ALLOWED)
-    return workers, scheduler
+    return Execution(workers=workers, scheduler=scheduler)
 
 
 SCHEDULER_ALLOWED = "a Dask scheduler address tcp://HOST:PORT or tls://HOST:PORT"
@@ -984,16 +985,17 @@ def _design(src: str, top: Mapping[str, Any]) -> DesignSpec | None:
 def _check_design_values(src: str, top: Mapping[str, Any], case: Case) -> None:
     """A design case has exactly one stiffness ratio, one tension and one adhesion value."""
     units = case.units
-    if len(case.stiffness_ratios) != 1:
-        _fail(src, "particle.stiffness_ratio", "exactly one value with design:",
-              list(case.stiffness_ratios), "one k > 0, or rigid")
+    ks = case.particles[0].stiffness_ratios
+    if len(ks) != 1:
+        _fail(src, "particle.stiffness_ratio", "exactly one value with design:", list(ks),
+              "one k > 0, or rigid")
     if len(case.tensions) != 1:
         if units is not None and units.tension_mN_per_m is not None:
             key, got = "units.tension_mN_per_m", list(units.tension_mN_per_m)
         else:
             key, got = "membrane.tension", top["membrane"]["tension"]
         _fail(src, key, "exactly one value with design:", got, "one tension")
-    if len(case.adhesion) == 1:
+    if len(case.outputs.adhesion) == 1:
         return
     if "adhesion" in top:
         key, got = "adhesion", top["adhesion"]

@@ -209,16 +209,17 @@ def _scheduler(args: argparse.Namespace, case: Case) -> tuple[str | None, int]:
 
     wanted = getattr(args, "scheduler", None)
     if wanted is None:
-        if case.scheduler is not None:
-            print(f"nlp: warning: {args.case}: execution.scheduler {case.scheduler} ignored (a "
-                  "case file's scheduler is used only with --scheduler case)", file=sys.stderr)
+        if case.execution.scheduler is not None:
+            print(f"nlp: warning: {args.case}: execution.scheduler "
+                  f"{case.execution.scheduler} ignored (a case file's scheduler is used only "
+                  "with --scheduler case)", file=sys.stderr)
         return None, 0
     if wanted == "case":
-        if case.scheduler is None:
+        if case.execution.scheduler is None:
             print(f"nlp: --scheduler case: {args.case} has no execution.scheduler",
                   file=sys.stderr)
             return None, 2
-        return case.scheduler, 0
+        return case.execution.scheduler, 0
     try:
         return check_scheduler_address(wanted), 0
     except ValueError as exc:
@@ -241,7 +242,7 @@ def _main(argv: list[str] | None) -> int:
     if args.workers is not None and args.workers < 1:
         print(f"nlp: --workers must be >= 1, got {args.workers}", file=sys.stderr)
         return 2
-    workers = args.workers or case.workers or os.cpu_count() or 1
+    workers = args.workers or case.execution.workers or os.cpu_count() or 1
     if args.command == "design":
         return _design(args, case, workers)
     from .pipeline import run_case  # imported late: --help and bad cases stay instant

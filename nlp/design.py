@@ -35,7 +35,7 @@ from .execute import ProfileResult, run_sweep
 from .store import write_csv_atomic
 
 __all__ = ["CRITERIA", "DesignResult", "Threshold", "boundary_crossing", "design_figure",
-           "design_scan", "fully_wrapped_only", "fully_wrapped_stable", "phase_category"]
+           "design_scan", "fully_wrapped_only", "fully_wrapped_stable"]
 
 COLUMNS = ["v", "k", "sigma", "gamma", "phase", "stable_f", "gamma_fw_only", "gamma_fw_stable"]
 #: Bisection rounds never exceed this (each halves the bracket).
@@ -104,15 +104,16 @@ class DesignResult:
     def summary(self) -> str:
         """A few lines for the terminal: inputs used, phase at each v, the two thresholds."""
         case, spec = self.case, self.case.design
-        k = case.stiffness_ratios[0]
+        k = case.particles[0].stiffness_ratios[0]
         stiff = "rigid" if math.isinf(k) else f"k = {k:g}"
         lines = [f"design {case.name}: {stiff}, sigma-bar = {case.tensions[0]:.4f}, "
-                 f"gamma-bar = {case.adhesion[0]:.4f}; v in [{spec.v_start:g}, {spec.v_stop:g}],"
+                 f"gamma-bar = {case.outputs.adhesion[0]:.4f}; "
+                 f"v in [{spec.v_start:g}, {spec.v_stop:g}],"
                  f" tolerance {spec.tolerance:g}; {len(self.table)} profiles "
                  f"({self.computed} computed, {self.cached} cached)"]
         u = case.units
         if u is not None:
-            adhesion = f"gamma = {u.adhesion_of(case.adhesion[0]):.4g} kBT/nm^2"
+            adhesion = f"gamma = {u.adhesion_of(case.outputs.adhesion[0]):.4g} kBT/nm^2"
             if u.ligand_density_per_um2 is not None and u.bond_energy_kBT is not None:
                 adhesion += (f" (xi_L = {u.ligand_density_per_um2[0]:g} um^-2 x e_RL = "
                              f"{u.bond_energy_kBT[0]:g} kBT)")
@@ -149,7 +150,7 @@ def _profile_rows(res: ProfileResult) -> pd.DataFrame:
 def classify(case: Case, res: ProfileResult) -> dict[str, object]:
     """The design.csv row of one profile: phase and stable f at the case's gamma-bar
     (:func:`nlp.phases.phase_map`) and the gamma_fw_* boundaries of the profile."""
-    point, gamma = res.point, case.adhesion[0]
+    point, gamma = res.point, case.outputs.adhesion[0]
     row: dict[str, object] = {"v": point.v, "k": point.k, "sigma": point.sigma, "gamma": gamma,
                               "phase": None, "stable_f": math.nan,
                               "gamma_fw_only": math.nan, "gamma_fw_stable": math.nan}
@@ -199,6 +200,12 @@ def boundary_crossing(table: pd.DataFrame, column: str) -> float:
 # ---------------------------------------------------------------- the scan
 
 
+def _at(case: Case, vs: Sequence[float]) -> Case:
+    """The design case with its one particle block's v values set to ``vs``."""
+    block = dataclasses.replace(case.particles[0], reduced_areas=tuple(vs))
+    return dataclasses.replace(case, particles=(block,))
+
+
 def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: bool = False,
                 report: Callable[[int, int, ProfileResult], None] | None = None,
                 ) -> DesignResult:
@@ -236,8 +243,8 @@ def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: boo
             report(counter["done"], counter["total"], res)
 
     def evaluate(vs: Sequence[float]) -> None:
-        sub = dataclasses.replace(case, reduced_areas=tuple(vs), more_particles=())
-        for res in run_sweep(sub, out / ".cache", workers=workers, fresh=fresh, report=tick):
+        for res in run_sweep(_at(case, vs), out / ".cache", workers=workers, fresh=fresh,
+                             report=tick):
             rows[float(res.point.v)] = classify(case, res)
             result.cached += int(res.cached)
             result.computed += int(not res.cached)
@@ -278,24 +285,6 @@ def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: boo
 
 
 # ---------------------------------------------------------------- figure
-
-
-def phase_category(phase: object) -> str | None:
-    """The phase of Fig. 4 (one of :data:`nlp.plots.PHASES`) a label belongs to, from its
-    stable state and whether full wrapping is among the metastable ones: ``partial+partial``
-    -> ``partial``, ``full+partial+partial`` -> ``full+partial``, ``no+partial+full`` -> ``no``;
-    ``other`` for anything else (e.g. an incomplete profile, label ending in ``?``); None for
-    no label."""
-    if not isinstance(phase, str):
-        return None
-    if phase.endswith("?"):
-        return "other"
-    stable, *rest = phase.split("+")
-    if stable == "full":
-        return "full+partial" if rest else "full"
-    if stable == "partial":
-        return "partial+full" if "full" in rest else "partial"
-    return "no" if stable == "no" else "other"
 
 
 def design_figure(table: pd.DataFrame, fw_only: Threshold | None = None,

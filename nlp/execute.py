@@ -54,7 +54,7 @@ INTERRUPT_GRACE_S = 3.0
 #: Source files whose content determines a profile; their hash versions the cache.
 _SOLVER_FILES = ("fourier.py", "free_shape.py", "geometry.py", "hessian.py", "state.py",
                  "stability.py", "continuation.py", "particle.py", "validation.py", "tables.py",
-                 "lowest.py", "onset.py", "stops.py")
+                 "lowest.py", "onset.py", "stops.py", "numerics.py")
 
 
 #: The same for axisymmetric points (nlp/axisym.py, what it imports, nlp/execute3d.py); planar
@@ -113,10 +113,10 @@ def check_memory(case: Case, processes: int) -> None:
         total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") / 2**20
     except (AttributeError, OSError, ValueError):  # pragma: no cover - platform dependent
         return
-    need = processes * memory_estimate_mb(case.modes)
+    need = processes * memory_estimate_mb(case.numerics.modes)
     if need > 0.8 * total:
-        raise ValueError(f"execution.workers: {processes} processes at {case.modes} modes need "
-                         f"about {need / 1024:.1f} GB, more than 80% of this machine's "
+        raise ValueError(f"execution.workers: {processes} processes at {case.numerics.modes} "
+                         f"modes need about {need / 1024:.1f} GB, more than 80% of this machine's "
                          f"{total / 1024:.1f} GB (allowed: fewer --workers)")
 
 
@@ -135,15 +135,14 @@ def compute_profile(case: Case, point: SweepPoint) -> ProfileResult:
         table, shapes = compute_profile3d(case, point)
         return ProfileResult(point, table, shapes, time.perf_counter() - t0)
     from .continuation import energy_profile
-    from .state import Numerics
 
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")      # stops are reported in the table instead
-        prof = energy_profile(particle_of(point), point.sigma, f_start=case.f_start,
-                              f_step=case.f_step,
-                              numerics=Numerics(**case.numerics_inputs()),
-                              branches=case.branches, shapes_at=case.shapes_at)
+        w = case.wrapping
+        prof = energy_profile(particle_of(point), point.sigma, f_start=w.f_start,
+                              f_step=w.f_step, numerics=case.numerics, branches=w.branches,
+                              shapes_at=w.shapes_at)
     table = prof.table.copy()
     table["stop"] = table["stop"].fillna("")      # why each piece ended, from the profile
     if table.empty:  # keep a record of why there is nothing
@@ -155,15 +154,11 @@ def compute_profile(case: Case, point: SweepPoint) -> ProfileResult:
 
 def run_inputs(case: Case) -> dict[str, Any]:
     """What a run's output set is made from, for its manifest: the case file (path, sha256),
-    every field of the validated case and the sweep's size. Not the solver version (the cache
-    keys carry it): a solver rewritten without changing a number (a refactor) rewrites the same
-    bytes, manifest included."""
-    fields = {f.name: getattr(case, f.name) for f in dataclasses.fields(case)}
-    if not case.ipopt:      # a field added later: written only when set (manifests keep bytes)
-        del fields["ipopt"]
+    the validated case (its blocks as nested mappings) and the sweep's size. Not the solver
+    version (the cache keys carry it): a solver rewritten without changing a number (a
+    refactor) rewrites the same bytes, manifest included."""
+    fields = dataclasses.asdict(case)     # nested: one mapping per block of the case
     fields["path"] = None if case.path is None else str(case.path)
-    fields["units"] = None if case.units is None else dataclasses.asdict(case.units)
-    fields["design"] = None if case.design is None else dataclasses.asdict(case.design)
     digest = None
     if case.path is not None:
         with contextlib.suppress(OSError):

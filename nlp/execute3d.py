@@ -94,8 +94,8 @@ def compute_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.D
     particle = particle3d_of(point)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        prof = energy_profile3d(particle, point.sigma, f_start=case.f_start,
-                                f_step=case.f_step, modes=case.modes)
+        prof = energy_profile3d(particle, point.sigma, f_start=case.wrapping.f_start,
+                                f_step=case.wrapping.f_step, modes=case.numerics.modes)
     table = prof.table.copy()
     table["stop"] = table["stop"].fillna("")
     ident = identity(point, particle)
@@ -114,9 +114,9 @@ def compute_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.D
 
 
 def _shapes(case: Case, prof, v: float) -> pd.DataFrame:
-    """Meridian sections at ``case.shapes_at`` (nearest state of the lowest branch on the grid)
-    and at the last resolved state; empty without ``shapes_at``."""
-    if not case.shapes_at:
+    """Meridian sections at ``case.wrapping.shapes_at`` (nearest state of the lowest branch on
+    the grid) and at the last resolved state; empty without ``shapes_at``."""
+    if not case.wrapping.shapes_at:
         return pd.DataFrame(columns=SHAPE_COLUMNS)
     low = prof.table[prof.table["lowest"].astype(bool) & ~prof.table["full_wrap"].astype(bool)]
     found = [(str(b), float(f)) for b, f in zip(low["branch"], low["f"], strict=True)
@@ -124,7 +124,7 @@ def _shapes(case: Case, prof, v: float) -> pd.DataFrame:
     if not found:
         return pd.DataFrame(columns=SHAPE_COLUMNS)
     fs = np.array([f for _, f in found])
-    want = {int(np.argmin(np.abs(fs - f))) for f in case.shapes_at} | {int(np.argmax(fs))}
+    want = {int(np.argmin(np.abs(fs - f))) for f in case.wrapping.shapes_at} | {int(np.argmax(fs))}
     rows = []
     for i in sorted(want, key=lambda j: fs[j]):
         branch, f = found[i]

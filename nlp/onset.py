@@ -40,8 +40,9 @@ import math
 import numpy as np
 
 from .free_shape import FreeShape, contour_from_tangent
+from .numerics import Numerics
 from .particle import Particle
-from .state import Numerics, shape_of, solve_state
+from .state import shape_of, solve_state
 from .validation import check_tension
 
 __all__ = ["first_contact", "onset_gamma", "onset_gamma_numeric", "supporting"]

@@ -170,8 +170,8 @@ def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = N
     Returns the written files by name.
     """
     out = check_output_folder(Path(out_dir) if out_dir is not None else case.output_dir)
-    results = run_sweep(case, out / ".cache", workers=workers or case.workers or 1, fresh=fresh,
-                        report=report, scheduler=scheduler)
+    results = run_sweep(case, out / ".cache", workers=workers or case.execution.workers or 1,
+                        fresh=fresh, report=report, scheduler=scheduler)
     with OutputSet(out, run_inputs(case)) as staged:  # all files or none, manifest last
         return staged.commit(_write_outputs(case, staged.folder, results, workers, plot, fmt))
 
@@ -206,20 +206,21 @@ def _write_outputs(case: Case, out: Path, results: list[ProfileResult], workers:
         bounds = _metastable3d(profiles, bounds)
     csv("boundaries", bounds)
     energy = None
-    if case.adhesion:
+    if case.outputs.adhesion:
         energy = _per_particle(case, profiles,
-                               lambda t: phases.total_energy(t, case.adhesion))
+                               lambda t: phases.total_energy(t, case.outputs.adhesion))
         if _geometry(case) == "axisymmetric":  # back from the units of nlp.phases to pi kappa2
             energy["dE"] = energy["dE"] * (2.0 / math.pi)
     if energy is not None:
         csv("energy", energy)
-    phase_table = (_per_particle(case, profiles, lambda t: phases.phase_map(t, case.phase_gammas))
-                   if case.phase_gammas else None)
+    gammas = case.outputs.phase_gammas
+    phase_table = (_per_particle(case, profiles, lambda t: phases.phase_map(t, gammas))
+                   if gammas else None)
     if phase_table is not None:
         csv("phases", phase_table)
     if plot:
         tables = figures.ResultTables(profiles, _thin(shapes), bounds, energy, phase_table)
         written.update(figures.draw_figures(tables, out, fmt=fmt,
-                                            workers=workers or case.workers or 1))
+                                            workers=workers or case.execution.workers or 1))
     return written
 

@@ -8,6 +8,7 @@ profile (full wrapping not reached), whose phase may still change.
 
 :func:`phase_category` maps a label to one of :data:`CATEGORIES`: the stable state, and which
 states are metastable when that matters for wrapping (is full wrapping among them?). The
+Fig. 4 phase of a label (:func:`fig4_phase`) is read from its category. The
 colours (:data:`PHASE_COLORS`) and readable names (:data:`PHASE_NAMES`) are used by
 :mod:`nlp.plots` and :mod:`nlp.design` alike. Nothing here imports the solver.
 """
@@ -16,8 +17,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["CATEGORIES", "FIG4_PHASES", "PHASE_COLORS", "PHASE_NAMES", "is_incomplete",
-           "phase_category", "phase_legend_label"]
+__all__ = ["CATEGORIES", "FIG4_PHASES", "PHASE_COLORS", "PHASE_NAMES", "fig4_phase",
+           "is_incomplete", "phase_category", "phase_legend_label"]
 
 #: The five phases of the paper's Fig. 4, in order of increasing adhesion.
 FIG4_PHASES = ("no", "partial", "partial+full", "full+partial", "full")
@@ -74,6 +75,21 @@ def phase_category(phase: object) -> str | None:
             return "partial+full"
         return "partial+partial" if rest else "partial"
     return "no+partial" if rest else "no"
+
+
+#: The Fig. 4 phase of each colour category that is not one itself (the stable state decides).
+_TO_FIG4 = {"no+partial": "no", "partial+partial": "partial"}
+
+
+def fig4_phase(phase: object) -> str | None:
+    """The phase of the paper's Fig. 4 (one of :data:`FIG4_PHASES`) that a label belongs to:
+    its :func:`phase_category`, with ``no+partial`` -> ``no`` and ``partial+partial`` ->
+    ``partial``; ``other`` for an incomplete profile (``?``) or an unreadable label; None for
+    no label."""
+    category = phase_category(phase)
+    if category is None:
+        return None
+    return "other" if is_incomplete(phase) else _TO_FIG4.get(category, category)
 
 
 def phase_legend_label(category: str) -> str:

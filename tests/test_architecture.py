@@ -95,6 +95,16 @@ def test_solver_path_does_not_import_matplotlib():
     assert out.stdout.strip() == "False", out.stderr
 
 
+def test_a_case_with_its_numerics_is_built_without_casadi():
+    """The case holds the solver's Numerics; validating a case file must not load CasADi."""
+    code = ("import sys, nlp.case\n"
+            "case = nlp.case.load_case('cases/default.yaml')\n"
+            "print(type(case.numerics).__name__, 'casadi' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True)
+    assert out.stdout.strip() == "Numerics False", out.stderr
+
+
 def test_no_solver_module_imports_matplotlib_even_lazily():
     """A function-level import escapes the run above until the function is called (a 3D
     solve once did: its inside test used matplotlib.path)."""
@@ -156,7 +166,7 @@ def test_one_owner_per_input_rule():
 #: table side (phases, plots, figures) is its own column: it must not reach the solver side.
 LAYERS = {
     1: {"fourier", "hessian", "geometry", "free_shape", "particle", "validation", "units",
-        "style", "tables", "store", "lowest", "shapes3d", "stops"},
+        "style", "tables", "store", "lowest", "shapes3d", "stops", "numerics"},
     2: {"state", "axisym", "elastic3d"},
     3: {"stability", "onset"},
     4: {"continuation", "continuation3d"},

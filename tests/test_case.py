@@ -14,7 +14,10 @@ from _helpers import nested_copy
 from nlp.case import (
     Case,
     CaseError,
+    Execution,
+    Outputs,
     SweepPoint,
+    Wrapping,
     ellipse_reduced_area,
     load_case,
     parse_case,
@@ -57,26 +60,27 @@ def test_example_case_loads() -> None:
     case = load_case(EXAMPLE)
     assert isinstance(case, Case)
     assert case.name == "example"
-    assert case.stiffness_ratios == (1.0, math.inf)
-    assert case.adhesion == tuple(float(x) for x in range(11))
-    assert len(case.phase_gammas) == 81 and case.phase_gammas[1] == 0.25
+    assert case.particles[0].stiffness_ratios == (1.0, math.inf)
+    assert case.outputs.adhesion == tuple(float(x) for x in range(11))
+    assert len(case.outputs.phase_gammas) == 81 and case.outputs.phase_gammas[1] == 0.25
     assert case.output_dir == Path("results/example")
     assert case.path == EXAMPLE
 
 
 def test_minimal_case_defaults() -> None:
     case = parse_case(BASE)
-    assert case.shape == "free" and case.aspect_ratios == ()
-    assert case.adhesion == () and case.shapes_at == () and case.phase_gammas == ()
-    assert case.f_start == case.f_step == 0.01
-    assert case.branches == "auto" and case.workers is None and case.units is None
+    assert case.particles[0].shape == "free" and case.particles[0].aspect_ratios == ()
+    assert case.outputs == Outputs() and case.execution == Execution()
+    assert case.wrapping == Wrapping(f_step=0.01, f_start=0.01, shapes_at=(), branches="auto")
+    assert case.units is None
     assert case.description == ""
 
 
 def test_wrapping_and_numerics_default_when_left_out() -> None:
     data = {key: value for key, value in BASE.items() if key not in ("wrapping", "numerics")}
     case = parse_case(data)
-    assert (case.f_step, case.f_start, case.modes, case.outer) == (0.01, 0.01, 80, "tail")
+    assert (case.wrapping.f_step, case.wrapping.f_start) == (0.01, 0.01)
+    assert (case.numerics.modes, case.numerics.outer) == (80, "tail")
 
 
 def test_sweep_order_is_v_then_k_then_sigma() -> None:
@@ -97,7 +101,7 @@ def test_list_of_particle_blocks_sweeps_their_union() -> None:
 
 def test_scalar_becomes_one_element_tuple() -> None:
     case = parse_case(case_with(particle__reduced_area=0.8, membrane__tension=1))
-    assert case.reduced_areas == (0.8,) and case.tensions == (1.0,)
+    assert case.particles[0].reduced_areas == (0.8,) and case.tensions == (1.0,)
     assert isinstance(case.tensions[0], float)
 
 
@@ -107,13 +111,15 @@ def test_linear_and_log_ranges() -> None:
         adhesion={"start": 0, "stop": 20, "num": 5},
     ))
     assert case.tensions == pytest.approx((0.1, 1.0, 10.0), rel=1e-14)
-    assert case.adhesion == (0.0, 5.0, 10.0, 15.0, 20.0)
-    assert parse_case(case_with(adhesion={"start": 3, "stop": 7, "num": 1})).adhesion == (3.0,)
+    assert case.outputs.adhesion == (0.0, 5.0, 10.0, 15.0, 20.0)
+    assert parse_case(case_with(adhesion={"start": 3, "stop": 7, "num": 1})).outputs.adhesion \
+        == (3.0,)
 
 
 @pytest.mark.parametrize("word", ["rigid", "inf", "Rigid", ".inf", float("inf")])
 def test_rigid_spellings(word: object) -> None:
-    assert parse_case(case_with(particle__stiffness_ratio=word)).stiffness_ratios == (math.inf,)
+    assert parse_case(case_with(particle__stiffness_ratio=word)).particles[0].stiffness_ratios \
+        == (math.inf,)
 
 
 def test_yaml_spellings_of_rigid_and_exponents(tmp_path: Path) -> None:
@@ -121,20 +127,21 @@ def test_yaml_spellings_of_rigid_and_exponents(tmp_path: Path) -> None:
     text = text.replace("f_step: 0.01", "f_step: 1e-2")
     (tmp_path / "c.yaml").write_text(text)
     case = load_case(tmp_path / "c.yaml")
-    assert case.stiffness_ratios == (math.inf,)  # the three spellings are one k, computed once
-    assert case.f_step == 0.01
+    # the three spellings are one k, computed once
+    assert case.particles[0].stiffness_ratios == (math.inf,)
+    assert case.wrapping.f_step == 0.01
 
 
 def test_null_reduced_area_means_no_area_constraint() -> None:
     case = parse_case(case_with(particle__reduced_area=[None, 0.9]))
-    assert case.reduced_areas == (None, 0.9)
+    assert case.particles[0].reduced_areas == (None, 0.9)
     assert case.sweep()[0].v is None
 
 
 def test_ellipse_case_sweeps_aspect_ratios() -> None:
     case = parse_case(case_with(
         particle={"shape": "ellipse", "aspect_ratio": [1, 2], "stiffness_ratio": "rigid"}))
-    assert case.shape == "ellipse" and case.aspect_ratios == (1.0, 2.0)
+    assert case.particles[0].shape == "ellipse" and case.particles[0].aspect_ratios == (1.0, 2.0)
     points = case.sweep()
     assert [p.aspect_ratio for p in points] == [1.0, 1.0, 2.0, 2.0]
     assert all(p.k == math.inf for p in points)
@@ -155,8 +162,8 @@ def test_units_block_replaces_tension_and_adhesion() -> None:
         "ligand_density_per_um2": 5e3, "bond_energy_kBT": 15})
     case = parse_case(data)
     assert case.tensions == pytest.approx((1.165,), abs=0.002)
-    assert case.adhesion == pytest.approx((2 * 0.075 * 40**2 / 20,), rel=1e-12)
-    cols = case.physical_columns(case.tensions[0], case.adhesion[0])
+    assert case.outputs.adhesion == pytest.approx((2 * 0.075 * 40**2 / 20,), rel=1e-12)
+    cols = case.physical_columns(case.tensions[0], case.outputs.adhesion[0])
     assert cols["sigma_mN_per_m"] == 0.03
     assert cols["gamma_kBT_per_nm2"] == pytest.approx(0.075, rel=1e-12)
     assert cols["temperature_K"] == 298.15
@@ -170,7 +177,7 @@ def test_units_block_with_reduced_tension() -> None:
     data = case_with(units={"radius_nm": 40, "kappa_kBT": 20, "adhesion_kBT_per_nm2": 0.075})
     case = parse_case(data)
     assert case.tensions == (1.0, 2.0)
-    assert case.adhesion == pytest.approx((12.0,))
+    assert case.outputs.adhesion == pytest.approx((12.0,))
     assert case.physical_columns(1.0)["sigma_mN_per_m"] == pytest.approx(0.03 / 1.1659, rel=1e-3)
 
 
@@ -364,7 +371,7 @@ def test_cache_inputs_of_a_default_case_keep_their_keys() -> None:
         "v", "k", "sigma", "aspect_ratio", "shape", "f_step", "f_start", "modes", "outer",
         "branches", "shapes_at"}
     tuned = parse_case(case_with(numerics__ipopt={"tol": 1e-9, "max_iter": 300}))
-    assert tuned.ipopt == (("max_iter", 300), ("tol", 1e-9))
+    assert tuned.numerics.ipopt == (("max_iter", 300), ("tol", 1e-9))
     assert tuned.cache_inputs(point)["ipopt"] == {"max_iter": 300, "tol": 1e-9}
 
 
@@ -394,7 +401,7 @@ def test_particle_blocks_are_objects_and_sweep_their_union() -> None:
     case = parse_case(case_with(particle=[
         {"reduced_area": [0.8], "stiffness_ratio": [1, "rigid"]},
         {"shape": "ellipse", "aspect_ratio": [2.0], "stiffness_ratio": "rigid"}]))
-    free, ellipse = case.blocks
+    free, ellipse = case.particles
     assert free == ParticleBlock("free", (0.8,), (1.0, math.inf), ())
     assert ellipse.shape == "ellipse" and ellipse.aspect_ratios == (2.0,)
     assert ellipse.reduced_areas == (pytest.approx(ellipse_reduced_area(2.0)),)
@@ -412,13 +419,30 @@ def test_cache_inputs_label_each_point_with_its_own_block_shape() -> None:
     assert shapes == {True: "free", False: "ellipse"}
 
 
-def test_numerics_inputs_build_the_solver_and_the_key() -> None:
-    from nlp.state import Numerics
+def test_the_case_holds_the_solvers_numerics_and_the_key_is_made_from_them() -> None:
+    """The case's Numerics is the solver's (no CasADi needed to build it); its modes, outer
+    and Ipopt options enter the key, which changes with each of them."""
+    from nlp.numerics import Numerics
+    from nlp.store import ProfileCache
 
     case = parse_case(case_with(numerics={"modes": 24, "outer": "paper",
                                           "ipopt": {"max_iter": 40}}))
-    num = Numerics(**case.numerics_inputs())
-    assert (num.modes, num.outer, num.ipopt) == (24, "paper", (("max_iter", 40),))
+    assert case.numerics == Numerics(modes=24, outer="paper", ipopt={"max_iter": 40})
     inputs = case.cache_inputs(case.sweep()[0])
     assert (inputs["modes"], inputs["outer"], inputs["ipopt"]) == (24, "paper", {"max_iter": 40})
-    assert Numerics(**parse_case(BASE).numerics_inputs()) == Numerics(modes=80)
+    assert parse_case(BASE).numerics == Numerics(modes=80)
+    keys = {ProfileCache.key(version="v", **c.cache_inputs(c.sweep()[0])) for c in (
+        case, parse_case(BASE), parse_case(case_with(numerics={"modes": 24})),
+        parse_case(case_with(numerics={"modes": 24, "outer": "paper"})))}
+    assert len(keys) == 4
+
+
+def test_a_case_is_made_of_its_blocks() -> None:
+    """Each block of the file is one object of the library: particles, wrapping, outputs,
+    execution (defaults when a block is left out)."""
+    case = parse_case(case_with(wrapping={"f_step": 0.05, "shapes_at": [0.5]},
+                                adhesion=[1, 2], execution={"workers": 3}))
+    assert case.wrapping == Wrapping(f_step=0.05, f_start=0.05, shapes_at=(0.5,))
+    assert case.outputs == Outputs(adhesion=(1.0, 2.0))
+    assert case.execution == Execution(workers=3)
+    assert parse_case(BASE).execution == Execution()

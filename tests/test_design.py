@@ -17,9 +17,10 @@ from _helpers import nested_copy
 from nlp import phases
 from nlp.case import CaseError, DesignSpec, load_case, parse_case
 from nlp.continuation import energy_profile
-from nlp.design import bracket, design_scan, phase_category
+from nlp.design import bracket, design_scan
+from nlp.numerics import Numerics
 from nlp.particle import Particle
-from nlp.state import Numerics
+from nlp.style import fig4_phase
 
 PAPER = Path(__file__).resolve().parents[1] / "cases" / "design_paper.yaml"
 MESSAGE = re.compile(r"^(?P<src>[^\n]+?): (?P<path>\S+): (?P<problem>[^\n]+) "
@@ -68,7 +69,7 @@ def phase_of(v: float, sigma: float, gamma: float, *, modes: int, f_step: float)
 def test_design_block_defaults_and_grid_placeholder() -> None:
     case = parse_case(with_(ANCHOR, design={}))
     assert case.design == DesignSpec(0.5, 1.0, 0.005, 6)
-    assert case.reduced_areas == pytest.approx((0.5, 0.6, 0.7, 0.8, 0.9, 1.0))
+    assert case.particles[0].reduced_areas == pytest.approx((0.5, 0.6, 0.7, 0.8, 0.9, 1.0))
     assert parse_case({**ANCHOR, "design": None}).design == DesignSpec()
 
 
@@ -148,9 +149,9 @@ def test_bracket_and_phase_categories() -> None:
     # incomplete profiles never count as wrapped; a dip is reported, the last change kept
     assert bracket(vs, ["partial", "full", "full?", "full"], "fw_only").lo == 0.8
     assert "monotonic" in bracket(vs, ["partial", "full", "partial", "full"], "fw_only").note
-    assert [phase_category(p) for p in ("partial+partial", "partial+partial+full",
-                                        "full+partial+partial", "full", "no+partial",
-                                        "full?", None)] == [
+    assert [fig4_phase(p) for p in ("partial+partial", "partial+partial+full",
+                                    "full+partial+partial", "full", "no+partial",
+                                    "full?", None)] == [
         "partial", "partial+full", "full+partial", "full", "no", "other", None]
 
 
@@ -160,9 +161,9 @@ def test_bracket_and_phase_categories() -> None:
 def test_paper_example_partial_at_0_6_and_full_at_0_8() -> None:
     case = load_case(PAPER)
     assert case.tensions[0] == pytest.approx(1.165, abs=0.002)
-    assert case.adhesion[0] == pytest.approx(12.0, rel=1e-12)
+    assert case.outputs.adhesion[0] == pytest.approx(12.0, rel=1e-12)
     assert case.units is not None and case.units.temperature_K == 298.15
-    sigma, gamma = case.tensions[0], case.adhesion[0]
+    sigma, gamma = case.tensions[0], case.outputs.adhesion[0]
     low = phase_of(0.6, sigma, gamma, modes=20, f_step=0.04)
     high = phase_of(0.8, sigma, gamma, modes=20, f_step=0.04)
     assert low.split("+")[0] == "partial" and "full" not in low, low

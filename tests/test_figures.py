@@ -197,6 +197,11 @@ def test_every_category_has_a_colour_and_a_name():
     assert set(style.PHASE_COLORS) == set(style.PHASE_NAMES) == set(style.CATEGORIES)
     assert len(set(style.PHASE_COLORS.values())) == len(style.CATEGORIES)
     assert set(style.FIG4_PHASES) <= set(style.CATEGORIES)
+    # the Fig. 4 phase is read from the category: one rule, and it never contradicts it
+    for category in style.CATEGORIES:
+        fig4 = style.fig4_phase(category)
+        assert fig4 in (*style.FIG4_PHASES, "other")
+        assert fig4 == category or category not in style.FIG4_PHASES
     assert style.is_incomplete("full?") and not style.is_incomplete("full")
 
 

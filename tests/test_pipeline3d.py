@@ -41,14 +41,14 @@ def test_geometry_defaults_to_planar_and_is_checked():
     planar = {"name": "p", "particle": {"reduced_area": 0.8, "stiffness_ratio": 1},
               "membrane": {"tension": 1}}
     case = parse_case(planar)
-    assert case.geometry == "planar" and case.modes == 80
+    assert case.geometry == "planar" and case.numerics.modes == 80
     assert all(p.geometry == "planar" and p.family is None for p in case.sweep())
     refused({**planar, "geometry": "spherical"}, "geometry", "planar | axisymmetric")
 
 
 def test_axisymmetric_particle_blocks():
     case = parse_case(SPHERE)
-    assert case.geometry == "axisymmetric" and case.modes == 40
+    assert case.geometry == "axisymmetric" and case.numerics.modes == 40
     assert case.sweep() == [SweepPoint(1.0, math.inf, s, 1.0, "axisymmetric", None)
                             for s in (0.5, 2.0)]
     spheroids = parse_case({**SPHERE, "particle": {"shape": "spheroid", "aspect_ratio": [0.5, 2],
@@ -66,7 +66,7 @@ def test_axisymmetric_particle_blocks():
         (0.9, "oblate", None), (0.8, "oblate", None)}
     soft = parse_case({**SPHERE, "particle": {"reduced_volume": [0.95, 0.8], "family": "prolate",
                                               "stiffness_ratio": [0.1, 1, 5, "rigid"]}})
-    assert len(soft.sweep()) == 2 * 4 * 2 and soft.shape == "vesicle"
+    assert len(soft.sweep()) == 2 * 4 * 2 and soft.particles[0].shape == "vesicle"
     assert {p.k for p in soft.sweep()} == {0.1, 1.0, 5.0, math.inf}
     assert all(p.family == "prolate" for p in soft.sweep())
     both = parse_case({**SPHERE, "particle": [{"shape": "sphere"},
@@ -109,7 +109,7 @@ def test_axisymmetric_units_work_as_in_2d():
                                          "tension_mN_per_m": [0.03],
                                          "adhesion_kBT_per_nm2": [0.05]}})
     assert case.tensions == pytest.approx([1.165], rel=2e-3)   # the paper's example
-    assert case.adhesion == pytest.approx([2 * 0.05 * 40**2 / 20])
+    assert case.outputs.adhesion == pytest.approx([2 * 0.05 * 40**2 / 20])
 
 
 # ----------------------------------------------------------------------------- cache keys
@@ -120,7 +120,7 @@ def test_planar_cache_key_does_not_hash_the_3d_code():
     h = hashlib.sha256()
     for name in ("fourier.py", "free_shape.py", "geometry.py", "hessian.py", "state.py",
                  "stability.py", "continuation.py", "particle.py", "validation.py", "tables.py",
-                 "lowest.py", "onset.py", "stops.py"):
+                 "lowest.py", "onset.py", "stops.py", "numerics.py"):
         h.update((HERE / name).read_bytes())
     assert execute.solver_version() == h.hexdigest()[:16]
     planar = parse_case({"name": "p", "particle": {"reduced_area": 0.8, "stiffness_ratio": 1},
@@ -143,7 +143,8 @@ def test_3d_version_covers_every_module_the_3d_code_uses():
         for node in ast.walk(ast.parse((HERE / name).read_text())):
             if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
                 todo.append(node.module.split(".")[0] + ".py")
-    seen -= {"case.py", "units.py"}   # the case's dataclasses: their inputs are in the key
+    # the case and its dataclasses: their inputs are in the key (3D uses numerics.modes only)
+    seen -= {"case.py", "units.py", "numerics.py"}
     assert seen <= set(execute._SOLVER_FILES_3D), seen - set(execute._SOLVER_FILES_3D)
 
 
