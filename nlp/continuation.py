@@ -26,6 +26,7 @@ particle without area constraint (the paper finds none).
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -41,6 +42,7 @@ from .particle import Particle
 from .stability import symmetric_state_unstable
 from .state import (
     Numerics,
+    Solve,
     State,
     Variant,
     asymmetric_perturbation,
@@ -143,6 +145,37 @@ class Branch:
 
 
 @dataclass(frozen=True)
+class ProfileStats:
+    """What computing a profile cost (like PyBaMM's ``Solution`` counters): the states solved
+    (:func:`nlp.solve_state` calls) and how many did not converge, every Ipopt solve they took
+    (:class:`nlp.state.Solve`, in order), the seconds spent building NLPs (first use of a
+    variant in this process) and the profile's wall time (s)."""
+
+    states: int
+    failed: int
+    solves: tuple[Solve, ...]
+    build_s: float
+    wall_s: float
+
+    def count(self, contact: bool | None = None) -> int:
+        """Ipopt solves (``contact``: only those with / without non-penetration rows)."""
+        return len(self._of(contact))
+
+    def iterations(self, contact: bool | None = None) -> int:
+        """Ipopt iterations, summed (``contact`` as for :meth:`count`)."""
+        return sum(s.iterations for s in self._of(contact))
+
+    def seconds(self, part: str = "ipopt_s", contact: bool | None = None) -> float:
+        """Summed time of one part of the solves: ``ipopt_s``, ``hessian_s`` or ``decode_s``."""
+        if part not in ("ipopt_s", "hessian_s", "decode_s"):
+            raise ValueError(f"part must be ipopt_s, hessian_s or decode_s, got {part!r}")
+        return float(sum(getattr(s, part) for s in self._of(contact)))
+
+    def _of(self, contact: bool | None) -> list[Solve]:
+        return [s for s in self.solves if contact is None or s.variant.contact == contact]
+
+
+@dataclass(frozen=True)
 class Profile:
     """An energy profile: ``table`` (one row per f and piece of a branch, columns ``COLUMNS``
     plus ``stop``, why the piece ended, as text: :func:`nlp.stops.describe_stops`), ``shapes``
@@ -150,7 +183,8 @@ class Profile:
     fully), ``stops`` (per branch, how each of its pieces ended: :class:`nlp.stops.PieceStop`),
     ``symmetry_window`` (first and last f where the lowest branch is asymmetric, or None),
     ``unresolved`` (violations of the lowest curve's invariant that the local search could not
-    remove, :mod:`nlp.lowest`; empty for a sound profile)."""
+    remove, :mod:`nlp.lowest`; empty for a sound profile), ``stats`` (its cost,
+    :class:`ProfileStats`; None for a profile not made by :func:`energy_profile`)."""
 
     table: pd.DataFrame
     shapes: pd.DataFrame
@@ -158,6 +192,7 @@ class Profile:
     stops: dict[str, tuple[PieceStop, ...]]
     symmetry_window: tuple[float, float] | None
     unresolved: tuple[str, ...] = ()
+    stats: ProfileStats | None = None
 
     def stop_lines(self) -> dict[str, str]:
         """``stops`` written out: one line per branch (:func:`nlp.stops.describe_stops`)."""
@@ -207,15 +242,27 @@ def _copy_with(state: State, x_full: np.ndarray) -> State:
 
 
 class _Solver:
-    """Solves states of one (particle, sigma, numerics)."""
+    """Solves states of one (particle, sigma, numerics), keeping the count of what it did."""
 
     def __init__(self, particle: Particle, sigma: float, numerics: Numerics) -> None:
         self.particle, self.sigma, self.numerics = particle, sigma, numerics
+        self.states = self.failed = 0
+        self.build_s = 0.0
+        self.solves: list[Solve] = []
 
     def __call__(self, f: float, guess: State | None = None, *, symmetric: bool,
                  center: float = math.pi / 2.0) -> State:
-        return solve_state(self.particle, self.sigma, f, guess=guess, symmetric=symmetric,
-                           contact_center=center, numerics=self.numerics)
+        st = solve_state(self.particle, self.sigma, f, guess=guess, symmetric=symmetric,
+                         contact_center=center, numerics=self.numerics)
+        self.states += 1
+        self.failed += int(not st.converged)
+        self.build_s += st.build_s
+        self.solves.extend(st.solves)
+        return st
+
+    def stats(self, wall_s: float) -> ProfileStats:
+        """What the solves so far cost (``wall_s``: the whole profile's time)."""
+        return ProfileStats(self.states, self.failed, tuple(self.solves), self.build_s, wall_s)
 
 
 def _step(solve: _Solver, history: tuple[State, ...], f_to: float, symmetric: bool,
@@ -416,9 +463,11 @@ def energy_profile(particle: Particle, sigma: float, *, f_start: float = 0.01,
             all).
 
     Returns:
-        A :class:`Profile`. Rows of failed states never appear; a branch that could not reach
-        full wrapping says where and why it stopped in ``stops`` (and a warning is issued).
+        A :class:`Profile` with its cost (``stats``). Rows of failed states never appear; a
+        branch that could not reach full wrapping says where and why it stopped in ``stops``
+        (and a warning is issued).
     """
+    t0 = time.perf_counter()
     sigma = check_tension(sigma)
     f_step, f_start = check_f_step(f_step), check_f_start(f_start)
     if branches not in ("auto", "symmetric"):
@@ -455,7 +504,8 @@ def energy_profile(particle: Particle, sigma: float, *, f_start: float = 0.01,
     for br in pieces:
         br.onset = _onset_of(solve, br)
     _first_contact(solve, pieces, grid, concave=lobe is not None)
-    return _assemble(particle, sigma, grid, pieces, shapes_at, unresolved)
+    prof = _assemble(particle, sigma, grid, pieces, shapes_at, unresolved)
+    return replace(prof, stats=solve.stats(time.perf_counter() - t0))
 
 
 def _first_contact(solve: _Solver, pieces: list[Branch], grid: np.ndarray,

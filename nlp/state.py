@@ -621,6 +621,8 @@ class State:
         iterations: Ipopt iterations, summed over its solves.
         converged: Ipopt succeeded, residual < 1e-8 and no crossing.
         solve_s: wall time of :func:`solve_state` (s).
+        build_s: of it, building NLPs (s; 0 when every NLP it used was built before, in this
+            process: :func:`problem` is cached).
         solves: every Ipopt solve it took (:class:`Solve`; several with non-penetration rows).
         particle_xy: closed particle contour (n, 2); membrane_xy: membrane polyline (m, 2),
             left far end to right far end.
@@ -651,9 +653,17 @@ class State:
     assignment: dict = field(default_factory=dict, repr=False)
     membrane_parts: dict = field(default_factory=dict, repr=False)
     solves: tuple[Solve, ...] = field(default=(), repr=False)
+    build_s: float = 0.0
 
 
 # ----------------------------------------------------------------------------- solving
+
+
+def _built(variant: Variant, numerics: Numerics) -> tuple[Problem, float]:
+    """:func:`problem`, and the seconds it spent building (0 if it came from the cache)."""
+    misses, t0 = problem.cache_info().misses, time.perf_counter()
+    prob = problem(variant, numerics)
+    return prob, (time.perf_counter() - t0 if problem.cache_info().misses > misses else 0.0)
 
 
 def shape_of(particle: Particle) -> FreeShape:
@@ -791,13 +801,13 @@ def solve_state(particle: Particle, sigma: float, f: float, *, modes: int = 80,
         contact_center = guess.contact_center if guess is not None else math.pi / 2.0
     warm = guess is not None and guess.numerics == numerics
     contact = warm and bool(guess.assignment) and guess.symmetric == symmetric
-    prob = problem(variant.but(symmetric=symmetric, contact=contact), numerics)
+    t0 = time.perf_counter()
+    prob, build_s = _built(variant.but(symmetric=symmetric, contact=contact), numerics)
     if warm:
         x_full = guess.x_full.copy()
         lam_g = guess.lam_g if guess.symmetric == symmetric else None
     else:
         x_full, lam_g = cold_guess(prob, shape, sigma, f, contact_center), None
-    t0 = time.perf_counter()
     if contact:
         state = _solve_contact(prob, particle, shape, sigma, f, contact_center, x_full, lam_g,
                                guess.assignment, ())
@@ -805,10 +815,11 @@ def solve_state(particle: Particle, sigma: float, f: float, *, modes: int = 80,
         state = _solve(prob, particle, shape, sigma, f, contact_center, x_full, lam_g, {})
         if state.crossing:
             # the membrane entered the particle: switch the non-penetration rows on
-            prob = problem(prob.variant.but(contact=True), numerics)
+            prob, more = _built(prob.variant.but(contact=True), numerics)
+            build_s += more
             state = _solve_contact(prob, particle, shape, sigma, f, contact_center,
                                    state.x_full, None, None, state.solves, start=state)
-    return replace(state, solve_s=time.perf_counter() - t0)
+    return replace(state, solve_s=time.perf_counter() - t0, build_s=build_s)
 
 
 def _solve(prob: Problem, particle: Particle, shape: FreeShape, sigma: float, f: float,
