@@ -51,7 +51,7 @@ from .state import (
     shape_of,
     solve_state,
 )
-from .stops import PieceStop, Stop, describe_stops, no_piece, stop_text
+from .stops import PieceStop, ProfileWarning, Stop, describe_stops, no_piece, stop_text
 
 # re-exported: the column lists live in tables.py
 from .tables import COLUMNS, SHAPE_COLUMNS, TIMING_COLUMNS
@@ -205,16 +205,36 @@ def _touching(state: State) -> bool:
         state.membrane_parts))
 
 
-def _jumped(a: State, b: State) -> bool:
+@dataclass(frozen=True)
+class JumpLimits:
+    """How much one continuation step may change a state before :func:`_jumped` calls it a
+    different state (a fold): gamma_eq by ``slope_abs + slope_per_f * df + slope_rel *
+    max|gamma_eq|`` (kappa2/a^2), the asymmetry by ``asymmetry``, and dE_el may differ from
+    the trapezoid rule on gamma_eq by ``energy_abs + energy_rel * |expected|`` (kappa2/a; the
+    rule's error on a smooth branch is a few per cent of the change at the steps used)."""
+
+    slope_abs: float = 5.0
+    slope_per_f: float = 200.0
+    slope_rel: float = 0.2
+    asymmetry: float = 0.2
+    energy_abs: float = 0.01
+    energy_rel: float = 0.1
+
+
+JUMP = JumpLimits()
+
+
+def _jumped(a: State, b: State, limits: JumpLimits = JUMP) -> bool:
     """A discontinuous change from state a to state b: the energy slope or the shape moves too
-    much, or the energy change disagrees with its slope (the trapezoid rule on gamma_eq, whose
-    error for a smooth branch is a few per cent of the change at the steps used here)."""
+    much, or the energy change disagrees with its slope (:class:`JumpLimits`)."""
     df = abs(b.f - a.f)
     expected = math.pi * 0.5 * (a.gamma_eq + b.gamma_eq) * (b.f - a.f)
-    return (abs(b.gamma_eq - a.gamma_eq) > 5.0 + 200.0 * df
-            + 0.2 * max(abs(a.gamma_eq), abs(b.gamma_eq))
-            or abs(b.asymmetry - a.asymmetry) > 0.2
-            or abs(b.dE_el - a.dE_el - expected) > 0.01 + 0.1 * abs(expected))
+    slope = limits.slope_abs + limits.slope_per_f * df \
+        + limits.slope_rel * max(abs(a.gamma_eq), abs(b.gamma_eq))
+    return (abs(b.gamma_eq - a.gamma_eq) > slope
+            or abs(b.asymmetry - a.asymmetry) > limits.asymmetry
+            or abs(b.dE_el - a.dE_el - expected) > limits.energy_abs
+            + limits.energy_rel * abs(expected))
 
 
 def _predict(history: tuple[State, ...], f_new: float) -> State:
@@ -730,7 +750,7 @@ def _assemble(particle: Particle, sigma: float, grid: np.ndarray, pieces: list[B
     where = f"v={_v(particle)}, k={particle.stiffness_ratio}, sigma={sigma}"
     if unresolved:
         warnings.warn(f"{where}: lowest curve unresolved: {'; '.join(unresolved)}",
-                      stacklevel=3)
+                      ProfileWarning, stacklevel=3)
     want = {int(np.argmin(np.abs(grid - f))) for f in shapes_at}
     rows = [row for br, p in numbered for row in _piece_rows(particle, sigma, br, labels, p)]
     shape_rows = [row for br, p in numbered
@@ -739,7 +759,8 @@ def _assemble(particle: Particle, sigma: float, grid: np.ndarray, pieces: list[B
     f_full, stops = _branch_ends(particle, pieces, numbered)
     if not any(b.full is not None for b in pieces):
         warnings.warn(f"{where}: no branch reached full wrapping "
-                      f"({describe_stops(stops.get(labels['flat'], ()))})", stacklevel=3)
+                      f"({describe_stops(stops.get(labels['flat'], ()))})", ProfileWarning,
+                      stacklevel=3)
     return Profile(table, pd.DataFrame(shape_rows, columns=SHAPE_COLUMNS), f_full, stops,
                    symmetry_window(table), unresolved)
 

@@ -26,6 +26,7 @@ from .axisym import (
 )
 from .elastic3d import ElasticVesicle3D, enveloped_energy, solve_any3d
 from .lowest import violations
+from .stops import ProfileWarning
 from .tables import COLUMNS, TIMING_COLUMNS
 from .validation import check_modes
 
@@ -188,7 +189,7 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     unresolved = _audit(particle, sigma, numerics, grid, branches, stops)
     if unresolved:
         warnings.warn(f"v={particle.reduced_volume:.6g}, sigma={sigma}: lowest curve "
-                      f"unresolved: {'; '.join(unresolved)}", stacklevel=2)
+                      f"unresolved: {'; '.join(unresolved)}", ProfileWarning, stacklevel=2)
     return Profile3D(_assemble(particle, sigma, branches, stops, unresolved), branches, stops,
                      unresolved)
 

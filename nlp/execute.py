@@ -43,6 +43,7 @@ import pandas as pd
 # protected by _die_with_parent within about a second.
 from .case import Case, SweepPoint
 from .particle import Particle
+from .stops import ProfileWarning
 from .store import CacheWarning, ProfileCache
 from .tables import COLUMNS, SHAPE_COLUMNS
 
@@ -61,7 +62,7 @@ _SOLVER_FILES = ("fourier.py", "free_shape.py", "geometry.py", "hessian.py", "st
 #: points never hash these, so 3D work leaves their cache keys unchanged.
 _SOLVER_FILES_3D = ("axisym.py", "elastic3d.py", "continuation3d.py", "shapes3d.py",
                     "execute3d.py", "fourier.py", "geometry.py", "tables.py", "validation.py",
-                    "lowest.py")
+                    "lowest.py", "stops.py")
 
 
 def _hash_files(names: Sequence[str]) -> str:
@@ -138,7 +139,8 @@ def compute_profile(case: Case, point: SweepPoint) -> ProfileResult:
 
     t0 = time.perf_counter()
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")      # stops are reported in the table instead
+        # said in the table's stop column instead; any other warning is the user's to see
+        warnings.simplefilter("ignore", ProfileWarning)
         w = case.wrapping
         prof = energy_profile(particle_of(point), point.sigma, f_start=w.f_start,
                               f_step=w.f_step, numerics=case.numerics, branches=w.branches,

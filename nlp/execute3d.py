@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from .case import Case, SweepPoint
+from .stops import ProfileWarning
 from .tables import SHAPE_COLUMNS
 
 #: Identity columns of an axisymmetric particle in every table (after ``geometry``).
@@ -93,7 +94,7 @@ def compute_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.D
 
     particle = particle3d_of(point)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("ignore", ProfileWarning)    # said in the stop column
         prof = energy_profile3d(particle, point.sigma, f_start=case.wrapping.f_start,
                                 f_step=case.wrapping.f_step, modes=case.numerics.modes)
     table = prof.table.copy()

@@ -23,6 +23,11 @@ STOP_REASONS: dict[str, str] = {
 _WITH_F = ("fold", "snap", "merged", "failed", "no-start", "crosses")
 
 
+class ProfileWarning(UserWarning):
+    """A profile with a defect its table also records: no branch reached full wrapping, or
+    the lowest curve stays unresolved (the ``stop`` column says where and why)."""
+
+
 @dataclass(frozen=True)
 class Stop:
     """Why a piece ended: ``reason`` (a key of ``STOP_REASONS``), ``f`` where (None for

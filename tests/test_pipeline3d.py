@@ -98,7 +98,7 @@ def test_axisymmetric_refusals_of_other_keys():
     refused({**SPHERE, "membrane": {"tension": [0, 1]}}, "membrane.tension", "sigma-bar = 0",
             "not implemented yet")
     refused({**SPHERE, "membrane": {"tension": 0}}, "not implemented yet")
-    refused({**SPHERE, "design": {}}, "design", "not implemented yet")
+    refused({**SPHERE, "design": {}}, "particle.shape", "only shape: vesicle")
     refused({**SPHERE, "numerics": {"outer": "tail"}}, "numerics.outer", "planar only")
     refused({**SPHERE, "wrapping": {"branches": "auto"}}, "wrapping.branches")
 
@@ -141,8 +141,11 @@ def test_3d_version_covers_every_module_the_3d_code_uses():
             continue
         seen.add(name)
         for node in ast.walk(ast.parse((HERE / name).read_text())):
-            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
-                todo.append(node.module.split(".")[0] + ".py")
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                if node.module:
+                    todo.append(node.module.split(".")[0] + ".py")
+                else:                                   # from . import geometry
+                    todo.extend(alias.name + ".py" for alias in node.names)
     # the case and its dataclasses: their inputs are in the key (3D uses numerics.modes only)
     seen -= {"case.py", "units.py", "numerics.py"}
     assert seen <= set(execute._SOLVER_FILES_3D), seen - set(execute._SOLVER_FILES_3D)
