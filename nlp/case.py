@@ -91,7 +91,6 @@ _UNITS_LISTS = ("tension_mN_per_m", "adhesion_kBT_per_nm2", "ligand_density_per_
                 "bond_energy_kBT")
 _UNITS_ADHESION = ("adhesion_kBT_per_nm2", "ligand_density_per_um2", "bond_energy_kBT")
 _RANGE = ("start", "stop", "num", "spacing")
-_DESIGN = ("reduced_area", "tolerance", "grid")
 
 
 class CaseError(ValueError):
@@ -523,10 +522,10 @@ def _vesicle3d(src: str, at: str, p: Mapping[str, Any], ks: tuple) -> tuple[tupl
 def _parse_axisymmetric(src: str, top: Mapping[str, Any], path: Path | None) -> Case:
     """The case of ``geometry: axisymmetric`` (rigid particles of revolution and elastic
     vesicles, sigma-bar > 0)."""
-    if "design" in top:
-        _fail(src, "design", f"inverse design is {_NOT_YET}", top["design"],
-              "leave it out with geometry: axisymmetric")
+    design = _design(src, top, "axisymmetric")
     raw = top["particle"]
+    if design is not None and isinstance(raw, Mapping):
+        raw = {**raw, "shape": "vesicle", "reduced_volume": list(design.grid_points())}
     if isinstance(raw, list):
         if not raw:
             _fail(src, "particle", "empty list", raw, "a particle mapping or a list of them")
@@ -557,8 +556,10 @@ def _parse_axisymmetric(src: str, top: Mapping[str, Any], path: Path | None) -> 
         outputs=Outputs(adhesion=_adhesion(src, top.get("adhesion", _MISSING), units),
                         phase_gammas=_phases(src, top.get("phases"))),
         execution=_execution(src, top.get("execution")),
-        units=units, path=path, geometry="axisymmetric",
+        units=units, path=path, geometry="axisymmetric", design=design,
     )
+    if design is not None:
+        _check_design_values(src, top, case)
     profiles = sum(len(b[1]) * len(b[2]) for b in blocks) * len(case.tensions)
     if profiles > MAX_PROFILES:
         _fail(src, "particle", "sweep too large (particles x tension)", f"{profiles} profiles",
@@ -947,39 +948,52 @@ def check_scheduler_address(address: str) -> str:
     return address
 
 
-def _design(src: str, top: Mapping[str, Any]) -> DesignSpec | None:
+def _design(src: str, top: Mapping[str, Any], geometry: str = "planar") -> DesignSpec | None:
     """The ``design:`` block (all keys optional), or None; refuses particle inputs that clash
-    with it (a list of particle blocks, shape: ellipse, a reduced_area)."""
+    with it (a list of particle blocks; planar: shape: ellipse, a reduced_area; axisymmetric:
+    a shape other than vesicle, a reduced_volume, more than one family). The interval searched
+    is ``design.reduced_area`` (planar) or ``design.reduced_volume`` (axisymmetric)."""
     if "design" not in top:
         return None
+    key, shape = ("reduced_volume", "vesicle") if geometry == "axisymmetric" \
+        else ("reduced_area", "free")
     raw = top["design"]
-    d = _mapping(src, "design", {} if raw is None else raw, _DESIGN)
+    d = _mapping(src, "design", {} if raw is None else raw, (key, "tolerance", "grid"))
     default = DesignSpec()
     v_start, v_stop = default.v_start, default.v_stop
-    if "reduced_area" in d:
-        r = _mapping(src, "design.reduced_area", d["reduced_area"], ("start", "stop"),
-                     required=("start", "stop"))
+    if key in d:
+        r = _mapping(src, f"design.{key}", d[key], ("start", "stop"), required=("start", "stop"))
         interval = "0 < start < stop <= 1"
         spec = _Num("a number in (0, 1]; " + interval, _via(check_reduced_area))
-        v_start = _number(src, "design.reduced_area.start", r["start"], spec)
-        v_stop = _number(src, "design.reduced_area.stop", r["stop"], spec)
+        v_start = _number(src, f"design.{key}.start", r["start"], spec)
+        v_stop = _number(src, f"design.{key}.stop", r["stop"], spec)
         if not v_start < v_stop:
-            _fail(src, "design.reduced_area", "empty interval", dict(r), interval)
+            _fail(src, f"design.{key}", "empty interval", dict(r), interval)
     tolerance = _number(src, "design.tolerance", d.get("tolerance", default.tolerance),
                         _SPECS["positive"])
     grid = _integer(src, "design.grid", d.get("grid", default.grid), 2, 1000)
-    particle = top["particle"]
+    _check_design_particle(src, top["particle"], key, shape)
+    return DesignSpec(v_start=v_start, v_stop=v_stop, tolerance=tolerance, grid=grid)
+
+
+def _check_design_particle(src: str, particle: Any, key: str, shape: str) -> None:
+    """The one particle block of a design case: of ``shape``, without ``key`` (the v searched)
+    and, for vesicles, with one family."""
     if isinstance(particle, list):
         _fail(src, "particle", "one particle block only with design:", particle,
               "a single particle mapping")
-    if isinstance(particle, Mapping):
-        if particle.get("shape", "free") != "free":
-            _fail(src, "particle.shape", "only shape: free with design:", particle["shape"],
-                  "free")
-        if "reduced_area" in particle:
-            _fail(src, "particle.reduced_area", "not used with design: (v is searched over "
-                  "design.reduced_area)", particle["reduced_area"], "leave it out")
-    return DesignSpec(v_start=v_start, v_stop=v_stop, tolerance=tolerance, grid=grid)
+    if not isinstance(particle, Mapping):
+        return
+    if particle.get("shape", shape) != shape:
+        _fail(src, "particle.shape", f"only shape: {shape} with design:", particle["shape"],
+              shape)
+    if key in particle:
+        _fail(src, f"particle.{key}", f"not used with design: (v is searched over "
+              f"design.{key})", particle[key], "leave it out")
+    family = particle.get("family")
+    if isinstance(family, list) and len(family) != 1:
+        _fail(src, "particle.family", "exactly one family with design:", family,
+              "prolate or oblate")
 
 
 def _check_design_values(src: str, top: Mapping[str, Any], case: Case) -> None:

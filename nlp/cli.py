@@ -314,7 +314,8 @@ def _design(args: argparse.Namespace, case: Case, workers: int) -> int:
     """``nlp design``: run the bisection of :func:`nlp.design.design_scan`, print its summary."""
     if case.design is None:
         print(f"nlp: {args.case}: design: missing block (got nothing; allowed: a design: "
-              "mapping with reduced_area, tolerance, grid, all optional, e.g. design: {})",
+              "mapping with reduced_area (axisymmetric: reduced_volume), tolerance, grid, all "
+              "optional, e.g. design: {})",
               file=sys.stderr)
         return 2
     from .design import design_scan  # imported late: --help and bad cases stay instant

@@ -1,4 +1,5 @@
-"""The design question: the smallest reduced area v at which a particle is fully wrapped.
+"""The design question: the smallest reduced area v (planar) or reduced volume v
+(axisymmetric vesicle particles) at which a particle is fully wrapped.
 
 For one stiffness ratio k, reduced tension sigma-bar and reduced adhesion gamma-bar (docs/model.md
 §1, or physical inputs via ``units:``, §10), :func:`design_scan` evaluates the elastic energy
@@ -140,10 +141,15 @@ class DesignResult:
 
 
 def _profile_rows(res: ProfileResult) -> pd.DataFrame:
-    """The profile table of one result, as :mod:`nlp.phases` wants it (rows with an f)."""
+    """The profile table of one result, as :mod:`nlp.phases` wants it (rows with an f; an
+    axisymmetric table in the energy units of nlp.phases, so its gamma-bar are the case's)."""
     t = res.table.dropna(subset=["f"]).copy()
     for col in ("lowest", "full_wrap", "converged"):
         t[col] = t[col].astype(bool)
+    if res.point.geometry == "axisymmetric":
+        from .continuation3d import for_phases
+
+        t = for_phases(t)
     return t
 
 
@@ -201,9 +207,14 @@ def boundary_crossing(table: pd.DataFrame, column: str) -> float:
 
 
 def _at(case: Case, vs: Sequence[float]) -> Case:
-    """The design case with its one particle block's v values set to ``vs``."""
-    block = dataclasses.replace(case.particles[0], reduced_areas=tuple(vs))
-    return dataclasses.replace(case, particles=(block,))
+    """The design case with its one particle block's v values set to ``vs`` (an axisymmetric
+    vesicle block: with its family, and no aspect ratio, at each)."""
+    block = case.particles[0]
+    vs = tuple(float(v) for v in vs)
+    if block.families:
+        block = dataclasses.replace(block, aspect_ratios=(None,) * len(vs),
+                                    families=(block.families[0],) * len(vs))
+    return dataclasses.replace(case, particles=(dataclasses.replace(block, reduced_areas=vs),))
 
 
 def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: bool = False,
@@ -279,7 +290,9 @@ def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: boo
                      if t.found and t.note]
     result.written["design.csv"] = write_csv_atomic(table, out / "design.csv")
     result.written["design.png"] = plots.save(
-        design_figure(table, result.fw_only, result.fw_stable, title=case.name),
+        design_figure(table, result.fw_only, result.fw_stable, title=case.name,
+                      v_label="reduced volume v" if case.geometry == "axisymmetric"
+                      else "reduced area v"),
         out / "design.png")
     return result
 
@@ -288,12 +301,14 @@ def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: boo
 
 
 def design_figure(table: pd.DataFrame, fw_only: Threshold | None = None,
-                  fw_stable: Threshold | None = None, title: str = "") -> Figure:
+                  fw_stable: Threshold | None = None, title: str = "",
+                  v_label: str = "reduced area v") -> Figure:
     """Phase against v (top: a categorical strip, one cell per evaluated v, coloured by the
     one phase rule of :mod:`nlp.style`, as in every figure; incomplete profiles hatched) and
     the boundaries gamma_fw_only(v), gamma_fw_stable(v) against the adhesion gamma-bar used
     (bottom). Thresholds: vertical lines, solid for
-    ``fw_only``, dashed for ``fw_stable``, with their brackets shaded."""
+    ``fw_only``, dashed for ``fw_stable``, with their brackets shaded; ``v_label`` names the
+    v axis."""
     t = table.sort_values("v")
     v = t["v"].to_numpy(float)
     fig = Figure(figsize=(8.0, 4.4), layout="constrained")
@@ -325,7 +340,7 @@ def design_figure(table: pd.DataFrame, fw_only: Threshold | None = None,
         bottom.annotate(f"full {what}: v = {thr.value:.3f}", (thr.value, 1.0),
                         xycoords=("data", "axes fraction"), xytext=(3, -12 if ls == "-" else -24),
                         textcoords="offset points", fontsize=7)
-    bottom.set_xlabel("reduced area v")
+    bottom.set_xlabel(v_label)
     bottom.set_ylabel(plots.GAMMA)
     handles = [Patch(facecolor=style.PHASE_COLORS[c], label=style.phase_legend_label(c))
                for c in cats]
