@@ -418,10 +418,19 @@ def transitions3d(particle: Particle3D, sigma: float, *, modes: int = 40,
             "f_fw_stable": f_star}
 
 
+#: The branch name :func:`for_phases` gives the enveloped (f = 1) rows.
+ENVELOPED = "enveloped"
+
+
 def for_phases(table: pd.DataFrame) -> pd.DataFrame:
     """A copy of an axisymmetric profile table in the energy convention of :mod:`nlp.phases`
     (which reads g = dE_el / pi with g' = gamma_eq): dE_el (units pi kappa2, dE_el' =
-    2 gamma_eq) times pi / 2. gamma_eq and everything else unchanged."""
+    2 gamma_eq) times pi / 2, and the full_wrap rows on a branch of their own
+    (:data:`ENVELOPED`). gamma_eq and everything else unchanged."""
     out = table.copy()
     out["dE_el"] = out["dE_el"] * (math.pi / 2.0)
+    # the enveloped state (f = 1, its gamma_eq copied from the last open-neck state) is not on
+    # a branch the rows resolve: nlp.phases joins it to them by a straight line, not a cubic
+    # built on that copied slope
+    out.loc[out["full_wrap"].astype(bool), "branch"] = ENVELOPED
     return out

@@ -264,12 +264,23 @@ def _boundary_row(group: pd.DataFrame) -> dict[str, float | bool]:
     out.update(gamma_pw_onset=float(c.s[0]), f_reorient=f_r, gamma_perpendicular=gamma_perp,
                f_end=float(c.f[-1]), complete=c.complete)
     if c.complete:
-        fw_only = float(c.s.max())
+        fw_stable = _fw_stable(c)
+        fw_only = max(_max_slope(c), fw_stable)     # the only minimum is the lowest one
         if not math.isnan(gamma_perp):
             fw_only = max(fw_only, gamma_perp)
         out.update(f_full=float(c.f[-1]), gamma_fw_metastable=float(c.s[-1]),
-                   gamma_fw_stable=_fw_stable(c), gamma_fw_only=fw_only)
+                   gamma_fw_stable=fw_stable, gamma_fw_only=fw_only)
     return out
+
+
+def _max_slope(c: _Curve) -> float:
+    """The largest g' the rows show: their gamma_eq and the secants between neighbouring rows
+    (g' reaches each secant somewhere between them, by the mean value theorem; a steep
+    segment the rows do not resolve, e.g. an axisymmetric neck closing before f = 1, shows
+    only in its secant)."""
+    df = np.diff(c.f)
+    secants = np.diff(c.g)[df > 0] / df[df > 0]   # a branch switch is inserted twice, at one f
+    return float(max(c.s.max(), secants.max(initial=-np.inf)))
 
 
 def boundaries(profiles: pd.DataFrame) -> pd.DataFrame:
@@ -290,10 +301,12 @@ def boundaries(profiles: pd.DataFrame) -> pd.DataFrame:
       O(h^4) accurate for a smooth g (row spacing h) and consistent with the energies of
       :func:`phase_map`; across a change of branch (a kink, e.g. reorientation) rows only.
       Above it full wrapping is the global minimum.
-    - ``gamma_fw_only`` = max g' on [0, f_full]: max of gamma_pw_onset, the rows' gamma_eq and
-      gamma_perpendicular (when defined). Not refined between rows (interpolating slopes would
-      overshoot at kinks); a smooth interior maximum is underestimated by <= h^2 |g'''| / 8.
-      Above it dE decreases monotonically and full wrapping is the only minimum.
+    - ``gamma_fw_only`` = max g' on [0, f_full]: max of gamma_pw_onset, the rows' gamma_eq, the
+      secants between neighbouring rows (g' reaches each somewhere between them),
+      gamma_perpendicular (when defined) and gamma_fw_stable (the only minimum is the lowest).
+      Not refined between rows otherwise (interpolating slopes would overshoot at kinks); a
+      smooth interior maximum is underestimated by <= h^2 |g'''| / 8. Above it dE decreases
+      monotonically and full wrapping is the only minimum.
     - ``f_reorient`` (rigid rods: a lowest row ``parallel`` followed by a lowest row
       ``perpendicular``): crossing of the two branches' dE_el, linear between rows where both
       exist, within the last-parallel/first-perpendicular interval; its midpoint if the

@@ -97,6 +97,21 @@ def test_barrier_profile_boundaries():
     assert b.gamma_fw_only == pytest.approx(4.0, abs=1e-12)
 
 
+def test_a_steep_last_segment_raises_fw_only_to_its_secant():
+    """A full row whose gamma_eq is the last state's (an axisymmetric neck closing between
+    the last state and f = 1): the rows' slopes alone would put gamma_fw_only (4) below
+    gamma_fw_stable (20), impossible; the secant shows the steep rise (mean value theorem)."""
+    f = grid(0.96, 0.04)
+    g, s = f + 6 * f**2 - 4 * f**3, 1 + 12 * f * (1 - f)
+    f, g, s = np.r_[f, 1.0], np.r_[g, g[-1] + 0.04 * 20.0], np.r_[s, s[-1]]
+    t = table(f, g, s)
+    t.loc[t.index[-1], "branch"] = "enveloped"      # as continuation3d.for_phases marks it
+    b = only(boundaries(t))
+    assert b.gamma_fw_stable == pytest.approx(20.0, rel=1e-9)
+    assert b.gamma_fw_only == pytest.approx(20.0, rel=1e-9)
+    assert b.gamma_fw_only >= b.gamma_fw_stable
+
+
 def test_barrier_hull_between_rows():
     # rows at odd hundredths (h = 0.02): the hull contact x = 0.3 lies between rows 0.29 and
     # 0.31, whose secants are only 3.16 + 2.4 x - 4 x^2 = 3.5196. The Hermite cubic through
