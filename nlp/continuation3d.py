@@ -187,6 +187,7 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     grid = f_start + f_step * np.arange(int(math.floor((1.0 - 1e-9 - f_start) / f_step)) + 1)
     branches, stops = _branches(particle, sigma, numerics, grid, both_ways)
     unresolved = _audit(particle, sigma, numerics, grid, branches, stops)
+    _approach_full(particle, sigma, numerics, branches)
     if unresolved:
         warnings.warn(f"v={particle.reduced_volume:.6g}, sigma={sigma}: lowest curve "
                       f"unresolved: {'; '.join(unresolved)}", ProfileWarning, stacklevel=2)
@@ -238,6 +239,26 @@ def _narrow_neck(particle: Particle3D, sigma: float, numerics: Numerics3D, grid:
         stop += (f"; under-resolved: sine tail up to {tail:.1e} > {TAIL_TOL:g} (the neck over "
                  f"the top closes towards the node spacing)")
     return states, stop
+
+
+#: Extra states between the lowest curve's last f and full wrapping: f = 1 - (1 - f_last)
+#: / 2^j, j = 1 ... APPROACH_STEPS, while resolved (the closing neck's steep last segment).
+APPROACH_STEPS = 6
+
+
+def _approach_full(particle: Particle3D, sigma: float, numerics: Numerics3D,
+                   branches: dict[str, dict[float, State3D]]) -> None:
+    """Continue the lowest state at the largest f towards f = 1 (the enveloped row the table
+    joins to it is no state the NLP solves): ``APPROACH_STEPS`` halvings of the gap, added to
+    its branch while resolved (:func:`_sweep`, with that branch's rules)."""
+    f_last = max(f for states in branches.values() for f in states)
+    at_end = [(name, states[f_last]) for name, states in branches.items() if f_last in states]
+    name, last = min(at_end, key=lambda item: item[1].dE_el)
+    fs = np.r_[f_last, 1.0 - (1.0 - f_last) / 2.0 ** np.arange(1, APPROACH_STEPS + 1)]
+    lying = name in ("narrow-neck", "flattened", "searched")
+    ahead, _, _ = _sweep(particle, sigma, numerics, fs, last, strict=not lying, cover=lying,
+                         jump=NARROW_NECK_JUMP if lying else 1e-3)
+    branches[name].update({f: st for f, st in ahead.items() if f > f_last})
 
 
 def _rows(branches: dict[str, dict[float, State3D]], stops: dict[str, str]) -> pd.DataFrame:

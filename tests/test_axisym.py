@@ -170,6 +170,10 @@ def test_profile_to_full_wrapping():
     assert rows["f"].max() >= 0.95
     assert (rows["asymmetry"] == 0).all() and (rows["tilt_deg"] == 0).all()
     assert np.allclose(rows["psi_left"], -rows["psi_right"])
+    # beyond the grid (0.01, 0.06, ..., 0.96), halvings of the gap to f = 1 while resolved
+    extra = rows.loc[rows["f"] > 0.96 + 1e-9, "f"].to_numpy()
+    assert len(extra) >= 1 and np.allclose(extra, 1.0 - 0.04 / 2.0 ** np.arange(1, len(extra) + 1))
+    rows = rows[rows["f"] <= 0.96 + 1e-9]
     # dE_el' = 2 gamma_eq between rows: Simpson's rule on each pair of steps
     f, e, g = (rows[c].to_numpy() for c in ("f", "dE_el", "gamma_eq"))
     h = np.diff(f)[0]

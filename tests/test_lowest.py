@@ -101,6 +101,19 @@ def test_committed_phases_at_zero_adhesion_are_no_wrapping(path):
     assert (b["gamma_pw_onset"].dropna() >= 0).all()
 
 
+@pytest.mark.parametrize("path", sorted(glob.glob("results/*/boundaries.csv")))
+def test_committed_boundaries_are_ordered(path):
+    """Full wrapping the only minimum implies it is the lowest, which implies it is a local
+    minimum: gamma_fw_metastable <= gamma_fw_stable <= gamma_fw_only in every complete row."""
+    b = pd.read_csv(path)
+    b = b[b["complete"].astype(bool)]
+    tol = 1e-9 * np.maximum(1.0, b["gamma_fw_only"].abs())
+    bad = b[(b["gamma_fw_stable"] > b["gamma_fw_only"] + tol)
+            | (b["gamma_fw_metastable"] > b["gamma_fw_stable"] + tol)]
+    assert bad.empty, bad[["v", "k", "sigma", "gamma_fw_metastable", "gamma_fw_stable",
+                           "gamma_fw_only"]].to_string()
+
+
 def test_a_spurious_partial_minimum_at_zero_adhesion_is_no_state():
     """A profile whose energy dips by noise below its start (slope < 0 at small f) has an
     interior minimum of dE_el; at gamma = 0 that is no wrapped state."""
