@@ -59,8 +59,13 @@ from .validation import check_f_start, check_f_step, check_tension
 F_TOL = 1e-5
 #: Smallest internal continuation step.
 MIN_STEP = 1.0 / 1024
-#: A state is asymmetric when |psi_L + psi_R| / pi exceeds this.
+#: A state is asymmetric when |psi_L + psi_R| / pi exceeds this; below it, a state of the
+#: full problem is asymmetric only if the symmetric NLP cannot reach its energy
+#: (:meth:`_Search.asymmetric`).
 ASYM_TOL = 1e-3
+#: A state of the full problem with asymmetry below this is mirror-symmetric (the solver's
+#: accuracy: symmetric states solved by the full NLP come out with ~1e-12).
+MIRROR_TOL = 1e-6
 #: Size of the antisymmetric seed perturbation (rad).
 SEED = 0.05
 #: Degree of the polynomial predictor along a branch (1 = secant).
@@ -79,7 +84,12 @@ SEED_F = tuple(round(0.02 * j, 2) for j in range(1, 50))
 #: Cold seeds of the full (asymmetric) problem: at these f, contact centred off the flat side's
 #: middle towards either lobe, where concave particles have several asymmetric states close
 #: together (measured: v = 0.6, 0.7 at f <= 0.16; an independent multi-start found them). Not
-#: at smaller f: there a cold start with non-penetration rows takes seconds and fails.
+#: at smaller f: there a cold start with non-penetration rows takes seconds and fails; but at
+#: the first grid point of a concave particle, after the seed at its lobe
+#: (:func:`_asymmetric_branch`: soft v = 0.8, k = 0.1, sigma-bar = 0.5 has a nearly symmetric
+#: state at f = 0.01, asymmetry 3e-4, 3e-6 below the symmetric one at 20 modes, 6.5e-6 at 80,
+#: that no other seed reaches; there these solves took 0.02-0.3 s and converged for the
+#: seven cases of tests/test_multistart.py at 40 and 80 modes).
 ASYM_SEED_F = (0.06, 0.1, 0.15)
 ASYM_SEED_CENTERS = (math.pi / 3.0, -math.pi / 3.0)
 #: A piece starts from the unwrapped state if its first state's dE_el lies between pi f times
@@ -384,7 +394,9 @@ def _seed_asymmetric(solve: _Solver, sym: State) -> tuple[State | None, bool]:
         guess = replace(guess, symmetric=False, lam_g=None,
                         assignment=mirrored_assignment(prob, sym.assignment))
     st = solve(sym.f, guess, symmetric=False, center=sym.contact_center)
-    if st.converged and st.asymmetry > ASYM_TOL and st.dE_el < sym.dE_el - 1e-9:
+    # below the symmetric state: clearly asymmetric, or (nearly symmetric) distinct from it
+    drop = 1e-9 if st.asymmetry > ASYM_TOL else SAME_STATE
+    if st.converged and st.asymmetry > MIRROR_TOL and st.dE_el < sym.dE_el - drop:
         return st, False
     return None, bool(st.converged and st.dE_el < sym.dE_el - 1e-3)
 
@@ -530,8 +542,8 @@ class _Search:
         grid point) a new piece and continue it both ways; None if it is not new."""
         if not st.converged or _touching(st):
             return None
-        if not st.symmetric and st.asymmetry <= ASYM_TOL and accept is None:
-            st = self._as_symmetric(st)
+        if not st.symmetric and st.asymmetry <= ASYM_TOL:
+            st = self._nearly_symmetric(st, accept)
             if st is None:
                 return None
         lo = int(np.searchsorted(self.grid, st.f - 1e-12))     # first grid index >= f
@@ -545,7 +557,7 @@ class _Search:
         sym = st.symmetric
         # a piece of the asymmetric family ends where it turns mirror-symmetric (it merges
         # into a symmetric state, which the symmetric NLP continues): never copies of them
-        keep = accept or (_asymmetric if not st.symmetric else (lambda s: True))
+        keep = accept or (self.asymmetric if not st.symmetric else (lambda s: True))
         if on_grid:
             br.states[lo] = st
         # the forward continuation's stop replaces the backward one's, except at the end of
@@ -559,16 +571,47 @@ class _Search:
         self.snapped(br)
         return br
 
-    def _as_symmetric(self, st: State) -> State | None:
+    def asymmetric(self, st: State) -> bool:
+        """``st`` is a state of the asymmetric family: mirror symmetry broken beyond
+        ``ASYM_TOL``, or a state of the full problem not mirror-symmetric to ``MIRROR_TOL``
+        that lies more than ``SAME_STATE`` below every symmetric piece at its grid point
+        (off the grid, between sub-steps, the grid points decide)."""
+        if st.symmetric or st.asymmetry <= MIRROR_TOL:
+            return False
+        k = self.index(st.f)
+        if st.asymmetry > ASYM_TOL or abs(self.grid[k] - st.f) > 1e-12:
+            return True
+        return all(st.dE_el < b.states[k].dE_el - SAME_STATE for b in self.pieces
+                   if k in b.states and b.states[k].symmetric)
+
+    def _nearly_symmetric(self, st: State, accept: Callable[[State], bool] | None
+                          ) -> State | None:
+        """A state of the full problem with asymmetry up to ``ASYM_TOL``, as what it is: the
+        symmetric state the symmetric NLP reproduces (to ``SAME_STATE``; None if ``accept``
+        is given: the asymmetric family takes no symmetric states), else ``st`` itself if it
+        lies more than ``SAME_STATE`` below every symmetric state found at its f (a
+        genuinely asymmetric state: v = 0.6, k = 1, sigma-bar = 1 at f = 0.16 has one with
+        its outer membrane touching the particle on one side only, asymmetry 4e-4, 5.5e-5
+        below the symmetric state), else None (a higher or unconverged state)."""
+        sym, lowest = self._as_symmetric(st)
+        if sym is not None:
+            return sym if accept is None else None
+        distinct = st.asymmetry > MIRROR_TOL and st.dE_el < lowest - SAME_STATE
+        return st if distinct and self.asymmetric(st) else None
+
+    def _as_symmetric(self, st: State) -> tuple[State | None, float]:
         """The mirror-symmetric state that a solve of the full problem landed on, solved by the
-        symmetric NLP (warm from it, else cold, centred by its orientation); None if that
-        finds another state."""
+        symmetric NLP (warm from it, else cold, centred by its orientation), or None if that
+        finds other states; and the lowest energy the symmetric solves reached (kappa2/a)."""
         center = 0.0 if self.oriented and st.tilt_deg > 45.0 else math.pi / 2.0
+        lowest = math.inf
         for guess in (st, None):       # warm from the full problem's variables, then cold
             sym = self.solve(st.f, guess, symmetric=True, center=center)
             if sym.converged and abs(sym.dE_el - st.dE_el) < SAME_STATE:
-                return sym
-        return None
+                return sym, sym.dE_el
+            if sym.converged:
+                lowest = min(lowest, sym.dE_el)
+        return None, lowest
 
     def snapped(self, br: Branch) -> None:
         """A piece that ended at a fold snapping down: its lower state seeds a new piece
@@ -628,20 +671,18 @@ class _Search:
         return new
 
 
-def _asymmetric(st: State) -> bool:
-    """A state of the asymmetric branch (mirror symmetry broken beyond ``ASYM_TOL``)."""
-    return st.asymmetry > ASYM_TOL
-
-
 def _asymmetric_branch(search: _Search, lobe: float | None) -> None:
     """Pieces of the asymmetric branch: from first contact at a lobe of a concave particle
-    (``lobe``, the arclength of the lobe on the free contour), and seeded from the symmetric
-    states where they are unstable; each continued both ways until it merges into another
-    piece."""
+    (``lobe``, the arclength of the lobe on the free contour) and cold starts centred off the
+    flat side's middle (``ASYM_SEED_CENTERS``) at the first grid point, and seeded from the
+    symmetric states where they are unstable; each continued both ways until it merges into
+    another piece."""
     solve, grid = search.solve, search.grid
-    stays = _asymmetric
+    stays = search.asymmetric
     if lobe is not None:
-        search.adopt(solve(float(grid[0]), symmetric=False, center=lobe), stays)
+        # the lobe first: its piece keeps the lobe as its contact centre (its onset)
+        for center in (lobe, *ASYM_SEED_CENTERS):
+            search.adopt(solve(float(grid[0]), symmetric=False, center=center), stays)
     for sym in [b for b in list(search.pieces) if b.name == "flat"]:
         stretch_done = False   # an unstable stretch already seeded in vain
         for k in sorted(sym.states):
@@ -831,11 +872,14 @@ def _lowest_flags(table: pd.DataFrame) -> np.ndarray:
 
 def symmetry_window(table: pd.DataFrame) -> tuple[float, float] | None:
     """First and last f where the lowest branch of a profile table is asymmetric (elastic) or
-    tilted (rigid), or None."""
+    tilted (rigid) beyond ``ASYM_TOL``, or None. A nearly symmetric lowest state (one outer
+    membrane touching the particle) does not count: its energy lies within ~1e-5 of the
+    symmetric state's, below the discretisation error (v = 0.6, k = 1, sigma-bar = 1, f = 0.16:
+    5.5e-5 below at 20 modes, above it at 40 and 80)."""
     if table.empty:
         return None
     rows = table[table["lowest"] & table["branch"].isin(["asymmetric", "tilted"])
-                 & (table["f"] > 0)]
+                 & (table["f"] > 0) & (table["asymmetry"] > ASYM_TOL)]
     if rows.empty:
         return None
     return float(rows["f"].min()), float(rows["f"].max())
