@@ -39,6 +39,8 @@ __all__ = ["CRITERIA", "DesignResult", "Threshold", "boundary_crossing", "design
            "design_scan", "fully_wrapped_only", "fully_wrapped_stable"]
 
 COLUMNS = ["v", "k", "sigma", "gamma", "phase", "stable_f", "gamma_fw_only", "gamma_fw_stable"]
+#: The v axis of design.png, by the case's geometry.
+V_LABELS = {"planar": "reduced area v", "axisymmetric": "reduced volume v"}
 #: Bisection rounds never exceed this (each halves the bracket).
 MAX_ROUNDS = 60
 
@@ -291,8 +293,7 @@ def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: boo
     result.written["design.csv"] = write_csv_atomic(table, out / "design.csv")
     result.written["design.png"] = plots.save(
         design_figure(table, result.fw_only, result.fw_stable, title=case.name,
-                      v_label="reduced volume v" if case.geometry == "axisymmetric"
-                      else "reduced area v"),
+                      v_label=V_LABELS[case.geometry]),
         out / "design.png")
     return result
 
