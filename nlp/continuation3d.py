@@ -4,7 +4,7 @@ continuation in f of :func:`nlp.axisym.solve_state3d` (rigid) and
 adhesion strengths where the phases change (units pi kappa2, gamma_eq = (1/2) d dE_el/df).
 
 Public: :func:`energy_profile3d` (:class:`Profile3D`, ``TABLE_COLUMNS``), :func:`transitions3d`,
-:func:`for_phases`.
+:func:`for_phases`, :func:`landing_branch`.
 """
 
 from __future__ import annotations
@@ -46,6 +46,10 @@ TAIL_TOL = 5e-4
 NARROW_NECK_JUMP = 0.02
 #: Rounds of local search at violations of the lowest curve's invariant (nlp.lowest).
 AUDIT_ROUNDS = 3
+#: A fold's landing state is named ``narrow-neck`` when its outer membrane narrows beyond the
+#: contact edge to below this fraction of the edge's radius (it closes over the particle's
+#: top); otherwise ``flattened`` (:func:`landing_branch`).
+NECK_NARROWING = 0.9
 
 
 def _jumped(a: State3D, b: State3D, tol: float = 1e-3) -> bool:
@@ -156,7 +160,8 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     until a state is no longer resolved (the neck, ``State3D.resolved``, or the sine tail,
     ``TAIL_TOL``) or the branch folds. At a fold (large tension: the free membrane has a
     second solution at the same f, whose membrane closes over the particle's top with a narrow
-    neck) the state it snaps to starts branch ``narrow-neck``, continued both ways with the
+    neck) the state it snaps to starts branch ``narrow-neck`` (``flattened`` if it has no neck:
+    :func:`landing_branch`), continued both ways with the
     membrane free to lie on the particle beyond f (``cover``, :func:`solve_state3d`). Without
     a fold (``both_ways``) a backward sweep from the last state checks for a second solution;
     distinct states (``DISTINCT``) are branch ``axisymmetric-2``. Then the lowest curve is
@@ -202,8 +207,8 @@ def _branches(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np
     fwd, why, landing = _sweep(particle, sigma, numerics, grid, first)
     branches, stops = {"axisymmetric": fwd}, {"axisymmetric": why}
     if landing is not None:
-        branches["narrow-neck"], stops["narrow-neck"] = _narrow_neck(
-            particle, sigma, numerics, grid, landing)
+        name = landing_branch(landing)
+        branches[name], stops[name] = _narrow_neck(particle, sigma, numerics, grid, landing)
     elif both_ways and len(fwd) > 1:
         back = np.array(sorted(fwd, reverse=True))
         bwd, why_b, _ = _sweep(particle, sigma, numerics, back, fwd[max(fwd)])
@@ -212,6 +217,15 @@ def _branches(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np
             branches["axisymmetric-2"] = other
             stops["axisymmetric-2"] = why_b
     return branches, stops
+
+
+def landing_branch(landing: State3D) -> str:
+    """The name of the branch a fold lands on, from the landing state's geometry:
+    ``narrow-neck`` if its outer membrane narrows beyond the contact edge to less than
+    ``NECK_NARROWING`` of the edge's radius (``State3D.neck`` against ``edge[0]``, a), else
+    ``flattened`` (the membrane leaves the edge without a neck: e.g. a soft vesicle that
+    flattened its contact)."""
+    return "narrow-neck" if landing.neck < NECK_NARROWING * landing.edge[0] else "flattened"
 
 
 def _narrow_neck(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.ndarray,

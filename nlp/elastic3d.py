@@ -72,7 +72,7 @@ from .axisym import (
 )
 from .fourier import SineRegion, gauss_legendre
 from .geometry import points_in_polygon
-from .shapes3d import free_shape
+from .shapes3d import FAMILIES, free_shape
 from .validation import check_modes, check_wrapping_degree
 
 #: Parameter layout of the elastic NLP.
@@ -80,7 +80,6 @@ PARAMS = ("f", "sigma", "k", "v", "r_out", "tail")
 #: The terms of dE_el in ElasticState3D.parts (units pi kappa2; they sum to dE_el).
 ELASTIC_PARTS = ("contact_bending", "particle_bending", "cap_tension", "outer_bending",
                  "outer_tension", "far_field", "free_shape")
-FAMILIES = ("prolate", "oblate")
 #: Outer-membrane nodes within this fraction of its (graded) length from the contact edge carry
 #: the contact variant's non-penetration rows (the membrane presses on the free part only there).
 CLEARANCE_FRACTION = 0.1
@@ -108,7 +107,8 @@ def _free(v: float, family: str, modes: int):
 class ElasticVesicle3D:
     """An elastic vesicle particle of area 4 pi a^2: reduced volume v = V / (4 pi a^3 / 3) in
     (0, 1], stiffness ratio k = kappa1 / kappa2 (finite, > 0), free-shape ``family`` prolate |
-    oblate (ignored at v = 1, the sphere). ``meridian`` is its free shape's, as
+    oblate | stomatocyte (:data:`nlp.shapes3d.FAMILIES`; ignored at v = 1, the sphere, which has
+    no stomatocyte). ``meridian`` is its free shape's, as
     :attr:`nlp.axisym.Particle3D.meridian` (so ``general`` is True)."""
 
     reduced_volume: float
@@ -123,7 +123,7 @@ class ElasticVesicle3D:
             raise ValueError(f"stiffness_ratio must be a finite number in (0, {MAX_K:g}] "
                              f"(rigid particles: nlp.axisym.Particle3D), got {k!r}")
         if self.family not in FAMILIES:
-            raise ValueError(f"family must be prolate | oblate, got {self.family!r}")
+            raise ValueError(f"family must be {' | '.join(FAMILIES)}, got {self.family!r}")
         object.__setattr__(self, "reduced_volume", float(v))
         object.__setattr__(self, "stiffness_ratio", float(k))
 

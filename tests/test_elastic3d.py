@@ -44,7 +44,8 @@ def residual_independent(st) -> float:
     (dict(reduced_volume=1.2, stiffness_ratio=1.0), "reduced_volume must be in (0, 1]"),
     (dict(reduced_volume=0.8, stiffness_ratio=math.inf), "stiffness_ratio must be a finite"),
     (dict(reduced_volume=0.8, stiffness_ratio=0.0), "stiffness_ratio"),
-    (dict(reduced_volume=0.8, stiffness_ratio=1.0, family="stomatocyte"), "prolate | oblate"),
+    (dict(reduced_volume=0.8, stiffness_ratio=1.0, family="discocyte"),
+     "prolate | oblate | stomatocyte"),
 ])
 def test_bad_particles_are_one_line(kw, words):
     with pytest.raises(ValueError) as err:
@@ -299,3 +300,26 @@ def test_rows_change_nothing_where_the_membrane_is_clear(flattened):
         assert with_rows.converged and with_rows.contact
         assert with_rows.dE_el == pytest.approx(st.dE_el, abs=1e-9)
         assert with_rows.gamma_eq == pytest.approx(st.gamma_eq, abs=1e-6)
+
+
+def test_landing_branch_is_named_by_its_geometry():
+    """A fold's landing state is ``narrow-neck`` only if its outer membrane narrows beyond the
+    contact edge (neck < 0.9 of the edge radius); a membrane leaving the edge without a neck,
+    as on a soft vesicle that flattened its contact, is ``flattened``."""
+    from types import SimpleNamespace
+
+    from nlp.continuation3d import landing_branch
+    assert landing_branch(SimpleNamespace(neck=0.05, edge=(0.4, 1.8))) == "narrow-neck"
+    assert landing_branch(SimpleNamespace(neck=0.2, edge=(0.2, 0.0))) == "flattened"
+    assert landing_branch(SimpleNamespace(neck=0.37, edge=(0.4, 0.0))) == "flattened"
+
+
+@pytest.mark.slow
+def test_soft_vesicle_fold_lands_on_flattened_branch():
+    """v = 0.8, k = 0.1, sigma-bar = 1: the forward branch folds (f ~ 0.15) onto the branch on
+    which the vesicle flattens its contact (neck = edge radius 0.2 at f = 0.01), which is now
+    named ``flattened``, not ``narrow-neck`` (68 s)."""
+    prof = energy_profile3d(ElasticVesicle3D(0.8, 0.1), 1.0, f_step=0.04)
+    assert "flattened" in prof.states and "narrow-neck" not in prof.states
+    low = prof.table[prof.table["lowest"]]
+    assert "flattened" in set(low["branch"])
