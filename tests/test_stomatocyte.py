@@ -47,6 +47,16 @@ def test_oblate_stomatocyte_exchange_near_v_0592():
 
 
 def test_stomatocyte_converges_in_modes():
+    """Bending at v = 0.65 (neck ~0.19 a) falls with N and converges spectrally: differences
+    5.4e-3 and 4.6e-4 between N = 20, 30, 40 (N = 80: 2.3e-5 below N = 40)."""
+    b20, b30, b40 = (stoma(0.65, m).bending for m in (20, 30, 40))
+    assert b20 > b30 > b40
+    assert abs(b30 - b40) < abs(b20 - b30) / 5.0
+    assert abs(b30 - b40) < 1e-3
+
+
+@pytest.mark.slow
+def test_stomatocyte_converges_in_modes_narrow_neck():
     """Bending at v = 0.6 falls with N and converges (differences 2.8e-2, 1.6e-3 between
     N = 20, 40, 60): the neck (~0.13 a) needs the modes; spectral, at least 8x per step."""
     b20, b40, b60 = (stoma(0.6, m).bending for m in (20, 40, 60))
