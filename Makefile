@@ -33,7 +33,7 @@ test-slow: install ## the heavier validation tests only (pytest -m slow)
 lint: install ## ruff check of the whole repository
 	$(VENV)/bin/ruff check .
 
-bench: install ## benchmarks of one state and one profile (bench/README.md)
+bench: install ## single-state benchmark: bench/solve.py -> bench/solve.json (bench/README.md)
 	OMP_NUM_THREADS=1 $(PY) bench/solve.py
 
 phase-diagram: install ## the main job: cases/default.yaml -> results/default/

@@ -1,5 +1,5 @@
 """Shared pieces of the benchmarks: single-thread settings, the benchmark case, timing, machine
-description, table formatting, the data-file writer and the README section writer.
+description, table formatting and the data-file writer.
 
 Import this module *before* numpy/casadi/scipy: it pins every BLAS/OpenMP pool to one thread.
 """
@@ -31,7 +31,6 @@ import nlp  # noqa: E402
 from nlp import state as nstate  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-README = Path(__file__).resolve().parent / "README.md"
 
 # ----------------------------------------------------------------------------- the benchmark case
 #: v = 0.8, k = 1 (elastic, area constraint), sigma-bar = 1, f = 0.3; warm start from f = 0.29.
@@ -144,8 +143,8 @@ def _git_state() -> str:
 
 
 def machine_md(info: dict[str, str]) -> str:
-    """The machine block of a README section; the load average is read again now (the end of
-    the run) next to the one at its start."""
+    """The machine block of a printed report (a markdown list); the load average is read again
+    now (the end of the run) next to the one at its start."""
     info = dict(info)
     info["load"] = (f"{info.get('load', '?')} at the start, "
                     + " ".join(f"{x:.2f}" for x in os.getloadavg())
@@ -212,17 +211,3 @@ def _numeric(cell: str) -> bool:
         return head in ("", "–")
     return True
 
-
-def update_readme(section: str, text: str) -> None:
-    """Replace the text between ``<!-- BEGIN section -->`` and ``<!-- END section -->`` in
-    bench/README.md (appended at the end if the markers are missing)."""
-    begin, end = f"<!-- BEGIN {section} -->", f"<!-- END {section} -->"
-    old = README.read_text() if README.exists() else "# Benchmarks\n"
-    block = f"{begin}\n{text.strip()}\n{end}"
-    if begin in old and end in old:
-        head, rest = old.split(begin, 1)
-        _, tail = rest.split(end, 1)
-        new = head + block + tail
-    else:
-        new = old.rstrip() + "\n\n" + block + "\n"
-    README.write_text(new)

@@ -206,8 +206,8 @@ PROFILE_REPEAT_BUDGET = 60.0
 def _profile_run(modes: int, branches: str, capture: bool = False) -> dict:
     """One ``energy_profile`` run (its wall time); with ``capture`` also every state it solved
     and the Ipopt solves by NLP (their ``State.solves``; nlp.continuation's and nlp.onset's
-    solve_state and symmetric_state_unstable wrapped for the duration of the run, as
-    bench/profile.py does)."""
+    solve_state and symmetric_state_unstable wrapped for the duration of the run: the
+    states themselves and the stability tests' time are not in ``Profile.stats``)."""
     num = nlp.Numerics(modes=modes)
     states, solves = [], {"sym": 0, "full": 0, "contact": 0, "stab": 0, "t_stab": 0.0}
     orig = (nlp.onset.solve_state, ncont.solve_state, ncont.symmetric_state_unstable)

@@ -2,9 +2,9 @@
 
 Case: v = 0.8, k = 1 (elastic, area constraint), sigma-bar = 1, f = 0.3, modes = 20, 40, 80, for
 the full (asymmetric) NLP and the symmetric half-size NLP. Warm solves start from the state at
-f = 0.29. Writes the section "Single states" of bench/README.md.
+f = 0.29. Writes every number to bench/solve.json and prints the tables.
 
-Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/solve.py [--repeats N] [--no-readme]``
+Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/solve.py [--repeats N] [--data FILE]``
 (``make bench``).
 """
 
@@ -16,14 +16,17 @@ import _common as C  # first: pins BLAS/OpenMP threads to 1 before numpy/casadi 
 
 import argparse
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import nlp
 from nlp import state as nstate
 
 #: Ipopt's per-callback timers (solver.stats()); the rest of a call is Ipopt itself (MUMPS, ...).
 TIMERS = ("nlp_hess_l", "nlp_jac_g", "nlp_grad_f", "nlp_f", "nlp_g")
+DATA = Path(__file__).resolve().parent / "solve.json"
 
 FRESH = """
 import json
@@ -104,7 +107,7 @@ def split_row(r: dict) -> list[object]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--no-readme", action="store_true")
+    ap.add_argument("--data", type=Path, default=DATA, help="the data file written")
     args = ap.parse_args()
     info = C.machine()
     fresh = fresh_process(20, 3)
@@ -131,44 +134,18 @@ def main() -> None:
     split = C.md_table(split_headers, [split_row(r) for r in results])
     worst = max(C.spread(r[key]) for r in results
                 for key in ("cold", "warm", "ip_cold", "ip_warm"))
-    print()
-    print(table)
-    print()
-    print(split)
+    print(f"\n{C.machine_md(info)}\n\n{table}\n\n{split}")
     print(f"\nworst max/min spread of a solve timing: {worst:.2f}; fresh process: {fresh}")
-    text = f"""
-Measured by `bench/solve.py` ({args.repeats} repeats per entry, medians; one process, one
-thread). Case: v = 0.8, k = 1, σ̄ = 1, f = 0.3, default `Numerics(modes=...)`
-(`outer="tail"`; nodes = Gauss-Legendre nodes per region, n_w variables, n_g constraints).
-
-{C.machine_md(info)}
-
-{table}
-
-- **build**: a fresh `nlp.state.problem(...)` (`problem.cache_clear()` first): the CasADi graph
-  and `nlpsol`. **1st solve**: the next `solve_state` (cold) with that fresh solver.
-- **cold**: `solve_state` without guess, solver cached (the 2nd and later cold solves).
-  **warm**: `solve_state(guess=state at f = 0.29)` (its variables and constraint multipliers).
-  Both are wall times of the whole call (guess, Ipopt, decoding and the geometric checks).
-- **Ipopt cold / warm**: the bare `prob.solver(...)` call from the same starting points, i.e.
-  without what `solve_state` does around it.
-- **it**: Ipopt iterations. dE_el of the warm solves agrees with the cold ones to
-  {max(abs(r['dE_el'] - r['dE_warm']) for r in results):.1e}.
-- Reproducibility: the worst max/min ratio over the repeats of any solve timing was
-  {worst:.2f}.
-- One-off costs of a new process (median of 3 fresh `python -c` runs, modes = 20, full NLP):
-  `import nlp` {C.ms(fresh['import'], 0)} ms; first `solve_state`
-  {C.ms(fresh['first'], 0)} ms (loads the Ipopt plugin, computes the free shape, builds the
-  solver); second {C.ms(fresh['second'], 0)} ms.
-
-Where the time of one warm Ipopt call goes (`prob.solver.stats()` wall timers, medians;
-calls in parentheses; "Ipopt internal" = the call minus the CasADi callbacks, i.e. Ipopt's own
-linear algebra (MUMPS) and bookkeeping):
-
-{split}
-"""
-    if not args.no_readme:
-        C.update_readme("solve", text)
+    info["load_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    C.write_json(args.data, {"machine": info, "settings": {"repeats": args.repeats,
+                                                           "modes": C.MODES, "f": C.F,
+                                                           "f_prev": C.F_PREV,
+                                                           "sigma": C.SIGMA},
+                             "fresh_process": fresh, "states": results,
+                             "worst_spread": worst,
+                             "max_warm_cold_dE": max(abs(r["dE_el"] - r["dE_warm"])
+                                                     for r in results)})
+    print(f"wrote {args.data}")
 
 
 if __name__ == "__main__":
