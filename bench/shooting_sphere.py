@@ -276,7 +276,7 @@ def _nlp_state(sigma: float, f: float):
 
 def validate(sigma: float, fs: list[float]) -> None:
     """Markdown table: shooting against nlp.axisym (modes 80) at each f."""
-    print("| f | dE_el shooting | dE_el NLP | gamma_eq (c - 1)^2 | (1/2) dE/df (FD) | "
+    print("| f | dE_el shooting | dE_el NLP | gamma_eq (1 - c)^2 | (1/2) dE/df (FD) | "
           "gamma_eq NLP |")
     print("|---|---|---|---|---|---|")
     h = 1e-4
