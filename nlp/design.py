@@ -31,7 +31,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from . import phases, plots, style
-from .case import Case
+from .case import Case, DesignSpec
 from .execute import ProfileResult, run_sweep
 from .store import write_csv_atomic
 
@@ -219,6 +219,13 @@ def _at(case: Case, vs: Sequence[float]) -> Case:
     return dataclasses.replace(case, particles=(dataclasses.replace(block, reduced_areas=vs),))
 
 
+def _bisection_steps(spec: DesignSpec) -> int:
+    """Halvings that take one coarse v interval below the tolerance."""
+    spacing = (spec.v_stop - spec.v_start) / (spec.grid - 1)
+    return max(0, math.ceil(math.log2(spacing / spec.tolerance))) if spacing > spec.tolerance \
+        else 0
+
+
 def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: bool = False,
                 report: Callable[[int, int, ProfileResult], None] | None = None,
                 ) -> DesignResult:
@@ -241,10 +248,7 @@ def design_scan(case: Case, out_dir: str | Path, *, workers: int = 1, fresh: boo
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     grid = spec.grid_points()
-    spacing = (spec.v_stop - spec.v_start) / (spec.grid - 1)
-    steps = max(0, math.ceil(math.log2(spacing / spec.tolerance))) if spacing > spec.tolerance \
-        else 0
-    counter = {"done": 0, "total": len(grid) + 2 * steps}
+    counter = {"done": 0, "total": len(grid) + 2 * _bisection_steps(spec)}
     rows: dict[float, dict[str, object]] = {}
     result = DesignResult(case, pd.DataFrame(columns=COLUMNS), Threshold("fw_only", math.nan,
                           math.nan), Threshold("fw_stable", math.nan, math.nan))

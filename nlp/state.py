@@ -75,7 +75,7 @@ ADD_GAP = 0.02
 SHAPE_MODES = 40
 #: From this many modes a rigid particle's NLP uses the closed-form Hessian (hessian="auto"):
 #: rigid v = 0.8 profiles took 1.15 / 1.33 / 1.84 s with it and 0.99 / 1.23 / 2.07 s with
-#: CasADi's at modes 20 / 40 / 80 (bench/profile.py, one core).
+#: CasADi's at modes 20 / 40 / 80 (bench/profiles.py, one core).
 RIGID_ANALYTIC_MODES = 64
 #: The same for a rigid particle's non-penetration NLP (whose CasADi Hessian is dearer): per
 #: evaluation the closed form took 0.8 / 1.1 (symmetric / full) of CasADi's time at modes 20,
