@@ -53,13 +53,25 @@ AUDIT_ROUNDS = 3
 NECK_NARROWING = 0.9
 
 
+#: gamma_eq may change by GAMMA_JUMP + GAMMA_JUMP_PER_F * df in one step of the continuation
+#: (kappa2 / a^2). It sets where a fold is first seen: the sphere's free membrane has three
+#: solutions from sigma-bar 9.4424 (f = 0.93144, bench/shooting_sphere.py), but across that
+#: fold gamma_eq jumps by only 0.49 (sigma-bar 9.5) to 0.96 (9.8) and dE_el by 4e-5 to 1e-3,
+#: so folds are reported from sigma-bar 9.75-9.80. A bound of 0.2 sees them at 9.6 but also
+#: reports one at 9.4, below the cusp, where gamma_eq is merely steep (measured, modes 40).
+GAMMA_JUMP = 2.0
+GAMMA_JUMP_PER_F = 100.0
+
+
 def _jumped(a: State3D, b: State3D, tol: float = 1e-3) -> bool:
-    """The energy change from a to b disagrees with its slope (trapezoid rule on gamma_eq,
-    dE_el' = 2 gamma_eq) by more than ``tol`` (pi kappa2) plus 5 %: the solve fell onto another
-    solution of the free membrane."""
+    """The solve from a fell onto another solution of the free membrane: the energy change
+    disagrees with its slope (trapezoid rule on gamma_eq, dE_el' = 2 gamma_eq) by more than
+    ``tol`` (pi kappa2) plus 5 %, or gamma_eq changes by more than ``GAMMA_JUMP`` +
+    ``GAMMA_JUMP_PER_F`` df (a smooth branch's change vanishes with the step, a jump's does
+    not)."""
     expected = (a.gamma_eq + b.gamma_eq) * (b.f - a.f)
     return (abs(b.dE_el - a.dE_el - expected) > tol + 0.05 * abs(expected)
-            or abs(b.gamma_eq - a.gamma_eq) > 2.0 + 100.0 * abs(b.f - a.f))
+            or abs(b.gamma_eq - a.gamma_eq) > GAMMA_JUMP + GAMMA_JUMP_PER_F * abs(b.f - a.f))
 
 
 def spectral_tail(st: State3D) -> float:
