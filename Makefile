@@ -45,6 +45,7 @@ paper: install ## every figure case of the paper (cases/fig*.yaml) -> results/fi
 
 results-3d: install ## the axisymmetric 3D cases (cases/*3d.yaml) -> results/*3d/
 	for c in $(CASES_3D); do OMP_NUM_THREADS=1 $(VENV)/bin/nlp run cases/$$c.yaml || exit 1; done
+	OMP_NUM_THREADS=1 $(VENV)/bin/nlp design cases/design3d.yaml
 
 clean-cache: ## remove the caches of finished profiles, results/*/.cache (the next run re-solves)
 	rm -rf results/*/.cache

@@ -381,8 +381,12 @@ def _assemble(particle: Particle3D, sigma: float, branches: dict[str, dict[float
     top = table[table["lowest"]].sort_values("f").iloc[-1]
     last = branches[top["branch"]][float(top["f"])]
     full = {**_row(last, str(top["branch"]), full=True), "stop": str(top["stop"])}
-    full.update(f=1.0, dE_el=enveloped_energy(particle, sigma), psi_left=-math.pi,
-                psi_right=math.pi, residual=0.0, iterations=0, solve_s=0.0, lowest=True)
+    e_full = enveloped_energy(particle, sigma)
+    # no state is solved at f = 1: its gamma_eq is the slope of the straight join from the
+    # last resolved state (dE_el' = 2 gamma_eq), not that state's own slope
+    full.update(f=1.0, dE_el=e_full, gamma_eq=(e_full - last.dE_el) / (2.0 * (1.0 - last.f)),
+                psi_left=-math.pi, psi_right=math.pi, residual=0.0, iterations=0, solve_s=0.0,
+                lowest=True)
     table = pd.concat([table, pd.DataFrame([full], columns=table.columns)], ignore_index=True)
     return table.sort_values(["f", "branch"], kind="stable").reset_index(drop=True)
 
@@ -476,8 +480,7 @@ def for_phases(table: pd.DataFrame) -> pd.DataFrame:
     (:data:`ENVELOPED`). gamma_eq and everything else unchanged."""
     out = table.copy()
     out["dE_el"] = out["dE_el"] * (math.pi / 2.0)
-    # the enveloped state (f = 1, its gamma_eq copied from the last open-neck state) is not on
-    # a branch the rows resolve: nlp.phases joins it to them by a straight line, not a cubic
-    # built on that copied slope
+    # the enveloped state (f = 1, no solved state: its gamma_eq is the straight join's slope)
+    # is not on a branch the rows resolve: nlp.phases joins it to them by a straight line
     out.loc[out["full_wrap"].astype(bool), "branch"] = ENVELOPED
     return out

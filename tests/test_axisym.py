@@ -167,6 +167,9 @@ def test_profile_to_full_wrapping():
     assert len(full) == 1 and full["f"].iloc[0] == 1.0
     assert full["dE_el"].iloc[0] == pytest.approx(12.0, rel=1e-12)
     rows = tab[~tab["full_wrap"]]
+    last = rows.sort_values("f").iloc[-1]        # the enveloped row: the straight join's slope
+    assert full["gamma_eq"].iloc[0] == pytest.approx(
+        (12.0 - last["dE_el"]) / (2.0 * (1.0 - last["f"])), rel=1e-12)
     assert rows["f"].max() >= 0.95
     assert (rows["asymmetry"] == 0).all() and (rows["tilt_deg"] == 0).all()
     assert np.allclose(rows["psi_left"], -rows["psi_right"])
