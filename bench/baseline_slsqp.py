@@ -44,7 +44,6 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 import nlp
-import nlp.onset
 from nlp import continuation as ncont
 from nlp import state as nstate
 
@@ -203,62 +202,43 @@ PROFILE_BUDGET = 180.0
 PROFILE_REPEAT_BUDGET = 60.0
 
 
-def _profile_run(modes: int, branches: str, capture: bool = False) -> dict:
-    """One ``energy_profile`` run (its wall time); with ``capture`` also every state it solved
-    and the Ipopt solves by NLP (their ``State.solves``; nlp.continuation's and nlp.onset's
-    solve_state and symmetric_state_unstable wrapped for the duration of the run: the
-    states themselves and the stability tests' time are not in ``Profile.stats``)."""
+def _profile_run(modes: int, branches: str) -> dict:
+    """One ``energy_profile`` run: its wall time and its Ipopt solves by NLP and stability
+    tests, all read from ``Profile.stats`` (nothing in nlp/ wrapped)."""
     num = nlp.Numerics(modes=modes)
-    states, solves = [], {"sym": 0, "full": 0, "contact": 0, "stab": 0, "t_stab": 0.0}
-    orig = (nlp.onset.solve_state, ncont.solve_state, ncont.symmetric_state_unstable)
-
-    def record(st) -> None:
-        for rec in st.solves:
-            solves["sym" if rec.variant.symmetric else "full"] += 1
-            solves["contact"] += int(rec.variant.contact)
-
-    def solve(*a, **kw):
-        st = orig[0](*a, **kw)
-        record(st)
-        return st
-
-    def solve_state(*a, **kw):
-        st = orig[1](*a, **kw)
-        states.append(st)
-        record(st)
-        return st
-
-    def unstable(*a, **kw):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         t0 = time.perf_counter()
-        out = orig[2](*a, **kw)
-        solves["stab"] += 1
-        solves["t_stab"] += time.perf_counter() - t0
-        return out
-
-    if capture:
-        nlp.onset.solve_state, ncont.solve_state, ncont.symmetric_state_unstable = (
-            solve, solve_state, unstable)
-    try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            t0 = time.perf_counter()
-            prof = ncont.energy_profile(C.PARTICLE, C.SIGMA, f_start=F_START, f_step=F_STEP,
-                                        numerics=num, branches=branches)
-            wall = time.perf_counter() - t0
-    finally:
-        nlp.onset.solve_state, ncont.solve_state, ncont.symmetric_state_unstable = orig
-    return {"wall": wall, "prof": prof, "states": states, "solves": solves,
+        prof = ncont.energy_profile(C.PARTICLE, C.SIGMA, f_start=F_START, f_step=F_STEP,
+                                    numerics=num, branches=branches)
+        wall = time.perf_counter() - t0
+    st = prof.stats
+    solves = {"sym": sum(s.variant.symmetric for s in st.solves),
+              "full": sum(not s.variant.symmetric for s in st.solves),
+              "contact": st.count(contact=True), "stab": st.stability_tests,
+              "t_stab": st.stability_s}
+    return {"wall": wall, "prof": prof, "calls": st.states, "solves": solves,
             "warnings": [str(w.message) for w in caught]}
 
 
-def _binding_rows(modes: int, table, states: list) -> np.ndarray:
+def _row_states(prof) -> list:
+    """The solved state of each row of a profile's table (``Profile.states``; None for an
+    unwrapped f = 0 row)."""
+    t = prof.table
+    return [prof.states[(b, int(p))].get(float(f))
+            for b, p, f in zip(t["branch"], t["piece"], t["f"], strict=True)]
+
+
+def _binding_rows(modes: int, states: list) -> np.ndarray:
     """Per row of the symmetric profile: does a non-penetration row bind at its state (gap
     below 1e-7, ``nlp.state.binding_pairs``)? Then the plain NLP is a different problem."""
     variant = nstate.Variant.of(C.PARTICLE, symmetric=True, contact=True)
     prob_c = nstate.problem(variant, nlp.Numerics(modes=modes))
     out = []
-    for f, e in zip(table["f"], table["dE_el"], strict=True):
-        st = next(s for s in reversed(states) if s.f == f and s.dE_el == e)
+    for st in states:
+        if st is None:
+            out.append(False)
+            continue
         pairs = nstate.binding_pairs(prob_c, st, st.assignment) if st.assignment else {}
         out.append(any(len(v) for v in pairs.values()))
     return np.array(out)
@@ -335,10 +315,10 @@ def full_state_cost(modes: int, repeats: int) -> dict:
 def run_profile(modes: int, repeats: int) -> dict:
     """The symmetric profile: energy_profile (timed), then Ipopt and SLSQP along its f values."""
     nstate.problem.cache_clear()
-    first = _profile_run(modes, "symmetric", capture=True)    # from empty caches: incl. builds
+    first = _profile_run(modes, "symmetric")    # from empty caches: incl. builds
     table = first["prof"].table
     walls = [_profile_run(modes, "symmetric")["wall"] for _ in range(repeats)]
-    binding = _binding_rows(modes, table, first["states"])
+    binding = _binding_rows(modes, _row_states(first["prof"]))
     fs = table["f"].to_numpy()
     e0 = C.PARTICLE.stiffness_ratio * C.shape().bending
     e_prof = table["dE_el"].to_numpy() + e0
@@ -404,9 +384,8 @@ def run_auto(modes: int) -> dict:
     """What ``branches="auto"`` adds: Ipopt solves by NLP and the stability tests (one counted
     run after an uncounted one that builds the full NLPs), for the SLSQP estimate."""
     _profile_run(modes, "auto")
-    r = _profile_run(modes, "auto", capture=True)
-    return {"wall": r["wall"], **r["solves"], "rows": len(r["prof"].table),
-            "calls": len(r["states"])}
+    r = _profile_run(modes, "auto")
+    return {"wall": r["wall"], **r["solves"], "rows": len(r["prof"].table), "calls": r["calls"]}
 
 
 def _line(r: dict) -> str:

@@ -159,13 +159,17 @@ class ProfileStats:
     """What computing a profile cost (like PyBaMM's ``Solution`` counters): the states solved
     (:func:`nlp.solve_state` calls) and how many did not converge, every Ipopt solve they took
     (:class:`nlp.state.Solve`, in order), the seconds spent building NLPs (first use of a
-    variant in this process) and the profile's wall time (s)."""
+    variant in this process), the profile's wall time (s), and the second-order stability
+    tests of symmetric states (:func:`nlp.stability.symmetric_state_unstable`: how many, and
+    their seconds)."""
 
     states: int
     failed: int
     solves: tuple[Solve, ...]
     build_s: float
     wall_s: float
+    stability_tests: int = 0
+    stability_s: float = 0.0
 
     def count(self, contact: bool | None = None) -> int:
         """Ipopt solves (``contact``: only those with / without non-penetration rows)."""
@@ -203,6 +207,9 @@ class Profile:
     symmetry_window: tuple[float, float] | None
     unresolved: tuple[str, ...] = ()
     stats: ProfileStats | None = None
+    #: the solved states behind the table's rows: (branch, piece) -> {f: State} (the f = 0
+    #: rows of pieces that start unwrapped have none)
+    states: dict[tuple[str, int], dict[float, State]] = field(default_factory=dict, repr=False)
 
     def stop_lines(self) -> dict[str, str]:
         """``stops`` written out: one line per branch (:func:`nlp.stops.describe_stops`)."""
@@ -276,8 +283,8 @@ class _Solver:
 
     def __init__(self, particle: Particle, sigma: float, numerics: Numerics) -> None:
         self.particle, self.sigma, self.numerics = particle, sigma, numerics
-        self.states = self.failed = 0
-        self.build_s = 0.0
+        self.states = self.failed = self.tests = 0
+        self.build_s = self.test_s = 0.0
         self.solves: list[Solve] = []
 
     def __call__(self, f: float, guess: State | None = None, *, symmetric: bool,
@@ -290,9 +297,18 @@ class _Solver:
         self.solves.extend(st.solves)
         return st
 
+    def unstable(self, st: State) -> bool | None:
+        """:func:`nlp.stability.symmetric_state_unstable`, counted and timed."""
+        t0 = time.perf_counter()
+        out = symmetric_state_unstable(st)
+        self.tests += 1
+        self.test_s += time.perf_counter() - t0
+        return out
+
     def stats(self, wall_s: float) -> ProfileStats:
         """What the solves so far cost (``wall_s``: the whole profile's time)."""
-        return ProfileStats(self.states, self.failed, tuple(self.solves), self.build_s, wall_s)
+        return ProfileStats(self.states, self.failed, tuple(self.solves), self.build_s, wall_s,
+                            self.tests, self.test_s)
 
 
 def _step(solve: _Solver, history: tuple[State, ...], f_to: float, symmetric: bool,
@@ -758,7 +774,7 @@ def _asymmetric_branch(search: _Search, lobe: float | None) -> None:
         for k in sorted(sym.states):
             if any(k in b.states for b in search.pieces if b.name == "asym"):
                 continue
-            unstable = symmetric_state_unstable(sym.states[k])
+            unstable = solve.unstable(sym.states[k])
             if unstable is False:
                 stretch_done = False
                 continue
@@ -802,8 +818,10 @@ def _assemble(particle: Particle, sigma: float, grid: np.ndarray, pieces: list[B
         warnings.warn(f"{where}: no branch reached full wrapping "
                       f"({describe_stops(stops.get(labels['flat'], ()))})", ProfileWarning,
                       stacklevel=3)
+    states = {(labels[br.name], p): {st.f: st for st in (*br.states.values(), br.full)
+                                     if st is not None} for br, p in numbered}
     return Profile(table, pd.DataFrame(shape_rows, columns=SHAPE_COLUMNS), f_full, stops,
-                   symmetry_window(table), unresolved)
+                   symmetry_window(table), unresolved, states=states)
 
 
 def _v(particle: Particle) -> float:

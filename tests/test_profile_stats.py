@@ -43,3 +43,17 @@ def test_stats_count_every_state_and_solve(counted):
     assert again.build_s == 0 and again.states == stats.states
     with pytest.raises(ValueError, match="part must be"):
         stats.seconds("total")
+
+
+def test_stats_count_the_stability_tests(monkeypatch):
+    calls = []
+    real = cont.symmetric_state_unstable
+
+    def unstable(st):
+        calls.append(st.f)
+        return real(st)
+
+    monkeypatch.setattr(cont, "symmetric_state_unstable", unstable)
+    prof = cont.energy_profile(Particle(0.8, 1.0), 1.0, f_step=0.1, numerics=Numerics(modes=10))
+    assert prof.stats.stability_tests == len(calls) > 0
+    assert 0 < prof.stats.stability_s < prof.stats.wall_s
