@@ -72,3 +72,24 @@ def test_a_nearly_symmetric_lowest_state_opens_no_symmetry_window():
     assert symmetry_window(t) == (0.55, 0.59)
     t.loc[0, "asymmetry"] = 3.0 * ASYM_TOL
     assert symmetry_window(t) == (0.05, 0.59)
+
+
+@pytest.mark.slow
+def test_a_nearly_symmetric_piece_does_not_block_a_lower_asymmetric_seed():
+    """fig5a, v = 0.6, k = 5, sigma-bar = 0.5 (32 modes, f_step 0.02): a nearly symmetric
+    piece (asymmetry 9.7e-4) runs over f = 0.16, where seeding from the unstable symmetric
+    state finds a clearly asymmetric state 1.5e-5 lower. Independent check: that state is
+    reached from the symmetric state at 0.16 by the full NLP with an antisymmetric seed."""
+    num = Numerics(modes=32)
+    p = Particle(0.6, 5.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prof = energy_profile(p, 0.5, f_start=0.02, f_step=0.02, numerics=num)
+    t = prof.table
+    at = t[np.isclose(t["f"], 0.16)]
+    low = at.loc[at["lowest"], "dE_el"].min()
+    full = [solve_state(p, 0.5, 0.16, symmetric=False, contact_center=c, numerics=num)
+            for c in (math.pi / 3, -math.pi / 3, math.pi / 2 + 0.3, math.pi / 2 - 0.3)]
+    best = min(s.dE_el for s in full if s.converged)
+    assert low <= best + 1e-7, (low, best)
+    assert at.loc[at["lowest"], "asymmetry"].max() > ASYM_TOL
