@@ -772,10 +772,11 @@ def _asymmetric_branch(search: _Search, lobe: float | None) -> None:
     for sym in [b for b in list(search.pieces) if b.name == "flat"]:
         stretch_done = False   # an unstable stretch already seeded in vain
         for k in sorted(sym.states):
-            # seeded already where an asymmetric piece is clearly asymmetric; a nearly
-            # symmetric piece there may hide a lower, clearly asymmetric state (v = 0.6, k = 5,
-            # sigma-bar = 0.5, f = 0.16: 1.5e-5 lower)
+            # seeded already where a clearly asymmetric piece lies below the symmetric state; a
+            # nearly symmetric piece there, or a higher one, may hide a lower asymmetric state
+            # (v = 0.6, k = 5, sigma-bar = 0.5, f = 0.16: 1.5e-5 lower)
             if any(k in b.states and b.states[k].asymmetry > ASYM_TOL
+                   and b.states[k].dE_el < sym.states[k].dE_el - SAME_STATE
                    for b in search.pieces if b.name == "asym"):
                 continue
             unstable = solve.unstable(sym.states[k])
