@@ -418,6 +418,9 @@ def test_interrupt_while_writing_keeps_the_previous_set(tmp_path, monkeypatch, c
 def test_signal_during_the_swap_is_held_until_the_set_is_complete(tmp_path, monkeypatch):
     out = tmp_path / "out"
     real, calls = os.replace, []
+    # Python's own Ctrl-C handler, whatever an earlier test in this process left installed
+    # (a fresh-clone run once saw no KeyboardInterrupt here after the whole suite)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def replace_and_signal(a, b):
         calls.append(b)
@@ -433,6 +436,8 @@ def test_signal_during_the_swap_is_held_until_the_set_is_complete(tmp_path, monk
             monkeypatch.setattr(store.os, "replace", replace_and_signal)
             staged.commit(written)
     monkeypatch.undo()
+    if previous is not None:                # None: a handler not set from Python
+        signal.signal(signal.SIGINT, previous)
     assert check_output_set(out) == [] and set(snapshot(out)) == {"a.csv", "b.csv", "c.png",
                                                                    "manifest.json"}
 
