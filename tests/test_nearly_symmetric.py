@@ -40,7 +40,8 @@ def _symmetric_reach(p, sigma, st):
     return min(s.dE_el for s in tries if s.converged)
 
 
-@pytest.mark.parametrize("v, k, sigma, f", [(0.6, 1.0, 1.0, 0.16), (0.8, 0.1, 0.5, 0.01)])
+@pytest.mark.parametrize("v, k, sigma, f", [
+    pytest.param(0.6, 1.0, 1.0, 0.16, marks=pytest.mark.slow), (0.8, 0.1, 0.5, 0.01)])
 def test_the_nearly_symmetric_lower_state_is_the_lowest(v, k, sigma, f):
     p = Particle(v, k)
     below = _cold_full(p, sigma, f)

@@ -35,6 +35,7 @@ def stoma(v: float, modes: int = 40):
     return vesicle_free_shape(v, "stomatocyte", modes=modes, nodes=nodes(modes))
 
 
+@pytest.mark.slow
 def test_oblate_stomatocyte_exchange_near_v_0592():
     """The stomatocyte is lower than the oblate below v_x, higher above; v_x by the secant of
     their difference at v = 0.590 and 0.592 (the difference is linear to 1e-4 there):
@@ -46,6 +47,7 @@ def test_oblate_stomatocyte_exchange_near_v_0592():
     assert v_x == pytest.approx(0.592, abs=2e-3)
 
 
+@pytest.mark.slow
 def test_stomatocyte_converges_in_modes():
     """Bending at v = 0.65 (neck ~0.19 a) falls with N and converges spectrally: differences
     5.4e-3 and 4.6e-4 between N = 20, 30, 40 (N = 80: 2.3e-5 below N = 40)."""
@@ -95,6 +97,7 @@ def test_crossing_is_detected_and_refused():
     assert not crosses_itself(vesicle_free_shape(0.6, "oblate"))
 
 
+@pytest.mark.slow
 def test_branch_ends_at_a_fold_near_0661():
     """Followed up in v the branch ends near v = 0.661 (the reduced Hessian's smallest
     eigenvalue falls to 0 there); the cases' v = 0.8 and 0.95 have no stomatocyte."""
@@ -126,6 +129,7 @@ def _outside(st) -> bool:
     return not inside[far].any() and not segments_intersect(mem[2:], closed)
 
 
+@pytest.mark.slow
 def test_rigid_stomatocyte_wraps_from_its_convex_pole_to_the_rim():
     """v = 0.65, sigma-bar = 1: converged states up to the rim (f_rim = 0.777), outside the
     particle, dE_el/df = 2 gamma_eq; past the rim the membrane would enter: refused."""
