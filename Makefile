@@ -1,6 +1,8 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# pytest processes for make test / test-slow (pytest-xdist); the suite's target is 2 cores
+TEST_WORKERS ?= 2
 
 CASES_PAPER := fig2ab fig2c fig2def fig3 fig4 fig5a fig5b fig5c fig5d fig6 fig7 figS3
 CASES_3D := sphere3d spheroids3d vesicle3d
@@ -25,10 +27,10 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: install ## the fast test suite (pytest, slow tests excluded)
-	OMP_NUM_THREADS=1 $(PY) -m pytest -q
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n $(TEST_WORKERS)
 
 test-slow: install ## the heavier validation tests only (pytest -m slow)
-	OMP_NUM_THREADS=1 $(PY) -m pytest -q -m slow
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n $(TEST_WORKERS) -m slow
 
 lint: install ## ruff check of the whole repository
 	$(VENV)/bin/ruff check .
