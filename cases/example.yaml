@@ -13,18 +13,22 @@ particle:
   shape: free                     # free (default) | ellipse (rigid only; then aspect_ratio: q >= 1
                                   # replaces reduced_area)
 
-# With geometry: axisymmetric the particle blocks are (rigid only; a list of blocks is joined):
+# With geometry: axisymmetric the particle blocks are (a list of blocks is joined):
 #   particle: {shape: sphere}
 #   particle: {shape: spheroid, aspect_ratio: [0.5, 2], stiffness_ratio: rigid}
 #                                 # q = polar / equatorial semi-axis in [0.1, 10]: q > 1 prolate,
-#                                 # enters tip first; q < 1 oblate, enters face first
-#   particle: {shape: vesicle, reduced_volume: [0.95, 0.9], family: prolate, stiffness_ratio: rigid}
-#                                 # the rigid free shape of a vesicle of reduced volume
-#                                 # v = V / (4 pi a^3 / 3) in (0, 1); family prolate | oblate
-#                                 # (oblate shapes biconcave at the pole, v <~ 0.88, are refused)
+#                                 # enters tip first; q < 1 oblate, enters face first (rigid only)
+#   particle: {shape: vesicle, reduced_volume: [0.95, 0.9], family: lowest,
+#              stiffness_ratio: [1, rigid]}
+#                                 # a vesicle particle of reduced volume v = V / (4 pi a^3 / 3)
+#                                 # in (0, 1], elastic (k = kappa1 / kappa2 <= 1e6) or rigid (its
+#                                 # free shape frozen); family prolate | oblate (wrapped from that
+#                                 # free shape) or lowest (every family convex at its pole, one
+#                                 # energy reference, the lowest state over them at each f;
+#                                 # oblate shapes biconcave at the pole, v <~ 0.88, are refused)
 # Every particle has area 4 pi a^2 (a = sqrt(A / 4 pi), also units.radius_nm); energies are in
-# pi kappa2. Not implemented yet (refused with one line): elastic particles (a finite
-# stiffness_ratio), sigma-bar = 0, design:, numerics.outer, wrapping.branches. Default
+# pi kappa2. Not implemented (refused with one line): sigma-bar = 0, elastic spheroids,
+# numerics.outer, numerics.ipopt, wrapping.branches. Default
 # numerics.modes 40. Tables carry geometry, shape, family, aspect_ratio; v is the reduced volume.
 
 membrane:

@@ -33,6 +33,7 @@ from typing import Any, NoReturn
 import numpy as np
 import yaml
 
+from .families3d import LOWEST
 from .numerics import Numerics
 from .units import PhysicalUnits, UnitsError
 from .validation import (
@@ -113,8 +114,9 @@ class SweepPoint:
     aspect_ratio: float | None = None
     #: ``planar`` (the 2D model) or ``axisymmetric`` (nlp/axisym.py)
     geometry: str = "planar"
-    #: axisymmetric rigid vesicles: the free-shape family (``prolate`` | ``oblate``); None for
-    #: spheroids (then ``aspect_ratio`` is q, ``v`` the reduced volume) and planar points
+    #: axisymmetric vesicles: the free-shape family (``prolate`` | ``oblate``, or ``lowest``:
+    #: the lowest state over the families, nlp/families3d.py); None for spheroids (then
+    #: ``aspect_ratio`` is q, ``v`` the reduced volume) and planar points
     family: str | None = None
 
     @property
@@ -468,7 +470,8 @@ def _particle3d(src: str, raw: Any, at: str = "particle") -> tuple[str, tuple, t
                                                                      tuple]:
     """(shape, reduced volumes, stiffness ratios, aspect ratios, families) of an axisymmetric
     particle block: ``{shape: sphere}``, ``{shape: spheroid, aspect_ratio: q}`` (rigid) or
-    ``{shape: vesicle, reduced_volume: v, family: prolate | oblate, stiffness_ratio: k}``
+    ``{shape: vesicle, reduced_volume: v, family: prolate | oblate | lowest,
+    stiffness_ratio: k}``
     (elastic or rigid; ``shape: vesicle`` may be left out when reduced_volume is given)."""
     p = _mapping(src, at, raw, _PARTICLE3D)
     if "shape" not in p and "reduced_volume" in p:
@@ -513,7 +516,7 @@ def _vesicle3d(src: str, at: str, p: Mapping[str, Any], ks: tuple) -> tuple[tupl
     fams = tuple(dict.fromkeys(fam if isinstance(fam, list) else [fam]))
     for i, x in enumerate(fams):
         _choice(src, f"{at}.family" + (f"[{i}]" if isinstance(fam, list) else ""), x,
-                ("prolate", "oblate"))
+                ("prolate", "oblate", LOWEST))
     pairs = [(v, x) for x in fams for v in vs]
     return (tuple(v for v, _ in pairs), ks, (None,) * len(pairs),
             tuple(x for _, x in pairs))

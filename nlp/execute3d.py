@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from .case import Case, SweepPoint
+from .families3d import LOWEST, SEP, lowest_over_families, reference_shift, wrapped_families
 from .stops import ProfileWarning
 from .tables import SHAPE_COLUMNS
 
@@ -36,18 +37,22 @@ ID_COLUMNS = ["shape", "family", "aspect_ratio"]
 SHAPE_WINDOW = 6.0
 
 
-def particle3d_of(point: SweepPoint):
+def particle3d_of(point: SweepPoint, family: str | None = None):
     """The particle of an axisymmetric sweep point: :class:`nlp.axisym.Particle3D` (rigid; a
-    rigid vesicle of v = 1 is the sphere) or :class:`nlp.elastic3d.ElasticVesicle3D`."""
+    rigid vesicle of v = 1 is the sphere) or :class:`nlp.elastic3d.ElasticVesicle3D`, in the
+    free-shape ``family`` (default the point's; needed for a ``lowest`` point)."""
     from .axisym import Particle3D
     from .elastic3d import ElasticVesicle3D
 
-    if point.family is not None:
+    family = family or point.family
+    if family == LOWEST:
+        raise ValueError("a family: lowest point is several particles: name the family")
+    if family is not None:
         if math.isfinite(point.k):
-            return ElasticVesicle3D(float(point.v), float(point.k), point.family)
+            return ElasticVesicle3D(float(point.v), float(point.k), family)
         if point.v == 1.0:
             return Particle3D()
-        return Particle3D.rigid_vesicle(float(point.v), point.family)
+        return Particle3D.rigid_vesicle(float(point.v), family)
     return Particle3D(aspect_ratio=float(point.aspect_ratio))
 
 
@@ -89,39 +94,74 @@ def _shape_rows(state, v: float, branch: str) -> list[dict]:
 
 
 def compute_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(profile table, shapes) of one axisymmetric sweep point (no cache)."""
+    """(profile table, shapes) of one axisymmetric sweep point (no cache). A ``family:
+    lowest`` vesicle point is the lowest over its families (:mod:`nlp.families3d`)."""
+    if point.family == LOWEST:
+        return _lowest_profile3d(case, point)
+    particle = particle3d_of(point)
+    table, states = _family_profile(case, point, particle)
+    return _finish(case, table, states, identity(point, particle))
+
+
+def _family_profile(case: Case, point: SweepPoint, particle) -> tuple[pd.DataFrame, dict]:
+    """The profile table of one particle (with its unwrapped row at f = 0, whose gamma_eq is
+    the exact onset) and its solved states by branch and f."""
     from .continuation3d import energy_profile3d
 
-    particle = particle3d_of(point)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ProfileWarning)    # said in the stop column
         prof = energy_profile3d(particle, point.sigma, f_start=case.wrapping.f_start,
                                 f_step=case.wrapping.f_step, modes=case.numerics.modes)
     table = prof.table.copy()
     table["stop"] = table["stop"].fillna("")
-    ident = identity(point, particle)
     start = table[table["lowest"].astype(bool)].sort_values("f").iloc[:1].copy()
     if len(start):
         start = start.assign(f=0.0, dE_el=0.0, gamma_eq=onset(particle), psi_left=0.0,
                              psi_right=0.0, full_wrap=False, residual=0.0, iterations=0,
                              solve_s=0.0, lowest=True, converged=True)
         table = pd.concat([start, table], ignore_index=True)
-    for col, value in ident.items():
-        table[col] = value
-    shapes = _shapes(case, prof, float(table["v"].iloc[0]))
+    return table, prof.states
+
+
+def _lowest_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The ``family: lowest`` point: the profile of every family of
+    :func:`nlp.families3d.wrapped_families` (rigid: the reference only), on one reference."""
+    v = float(point.v)
+    families = wrapped_families(v)
+    if not families:
+        raise ValueError(f"particle.family: lowest: no free shape of v = {v:g} is convex at "
+                         f"its lower pole (every family would first touch along a ring)")
+    shifts = reference_shift(v, point.k, families, case.numerics.modes)
+    tables, states = {}, {}
+    for family in shifts:
+        table, found = _family_profile(case, point, particle3d_of(point, family))
+        tables[family] = table
+        states.update({f"{family}{SEP}{b}": s for b, s in found.items()})
+    reference = particle3d_of(point, min(shifts, key=shifts.get))
+    ident = {"shape": "vesicle", "family": LOWEST,
+             "aspect_ratio": float(reference.aspect_ratio)}
+    return _finish(case, lowest_over_families(tables, shifts), states, ident)
+
+
+def _finish(case: Case, table: pd.DataFrame, states: dict,
+            ident: dict[str, object]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(table, shapes) with the identity columns ``ident``."""
+    table = table.assign(**ident)
+    shapes = _shapes(case, table, states, float(table["v"].iloc[0]))
     if not shapes.empty:   # the identity, so that the shape galleries can name the particle
         shapes = shapes.assign(geometry="axisymmetric", **ident)
     return table, shapes
 
 
-def _shapes(case: Case, prof, v: float) -> pd.DataFrame:
+def _shapes(case: Case, table: pd.DataFrame, states: dict, v: float) -> pd.DataFrame:
     """Meridian sections at ``case.wrapping.shapes_at`` (nearest state of the lowest branch on
-    the grid) and at the last resolved state; empty without ``shapes_at``."""
+    the grid; ``states`` by branch and f) and at the last resolved state; empty without
+    ``shapes_at``."""
     if not case.wrapping.shapes_at:
         return pd.DataFrame(columns=SHAPE_COLUMNS)
-    low = prof.table[prof.table["lowest"].astype(bool) & ~prof.table["full_wrap"].astype(bool)]
+    low = table[table["lowest"].astype(bool) & ~table["full_wrap"].astype(bool)]
     found = [(str(b), float(f)) for b, f in zip(low["branch"], low["f"], strict=True)
-             if float(f) in prof.states.get(str(b), {})]
+             if float(f) in states.get(str(b), {})]
     if not found:
         return pd.DataFrame(columns=SHAPE_COLUMNS)
     fs = np.array([f for _, f in found])
@@ -129,5 +169,5 @@ def _shapes(case: Case, prof, v: float) -> pd.DataFrame:
     rows = []
     for i in sorted(want, key=lambda j: fs[j]):
         branch, f = found[i]
-        rows += _shape_rows(prof.states[branch][f], v, branch)
+        rows += _shape_rows(states[branch][f], v, branch)
     return pd.DataFrame(rows, columns=SHAPE_COLUMNS)

@@ -151,7 +151,9 @@ def _particle_names(df: pd.DataFrame) -> dict[float, str]:
         return {}
     names = {}
     for v, shape, family, q in df[cols].drop_duplicates().itertuples(index=False):
-        if shape == "vesicle":
+        if shape == "vesicle" and family == "lowest":    # the lowest over its families
+            name = f"vesicle v = {float(v):.3g}"
+        elif shape == "vesicle":
             name = f"{family} vesicle v = {float(v):.3g}"
         elif shape == "sphere":
             name = "sphere"

@@ -1,0 +1,129 @@
+"""The lowest state over the free-shape families of one elastic vesicle particle (3D).
+
+An elastic vesicle of reduced volume v and stiffness ratio k is one particle whatever shape it
+starts from: prolate and oblate are families of its *states*, not two particles. Each family's
+profile (:func:`nlp.continuation3d.energy_profile3d`) measures dE_el from its own free shape,
+so the families are compared by their whole elastic energy k B_free(family) + dE_el (units
+pi kappa2). :func:`lowest_over_families` puts the profiles of the families on one reference,
+the followed free shape of least bending, and marks the lowest state at every f over all of
+them; that is the profile of ``family: lowest`` (cases/vesicle3d.yaml).
+
+Only families whose free shape is convex at its lower pole are followed
+(:func:`wrapped_families`): a biconcave free shape (the oblate one from v ~ 0.8 down) first
+touches the membrane along a ring, which this model does not wrap.
+
+Public: :data:`LOWEST`, :data:`CANDIDATES`, :func:`wrapped_families`,
+:func:`reference_shift`, :func:`lowest_over_families`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+#: The ``family`` of a vesicle sweep point that is the lowest over :func:`wrapped_families`.
+LOWEST = "lowest"
+#: The free-shape families a ``family: lowest`` point may be wrapped from (the stomatocyte
+#: wraps only to its rim: docs/axisymmetric.md).
+CANDIDATES = ("prolate", "oblate")
+#: Energy tolerance (pi kappa2) of the ``lowest`` flag across families.
+TIE = 1e-12
+#: Separator of a family and its branch in a combined table's ``branch`` (``oblate:flattened``).
+SEP = ":"
+
+
+def wrapped_families(v: float) -> tuple[str, ...]:
+    """The families of :data:`CANDIDATES` whose free shape at reduced volume v is convex at its
+    lower pole (dpsi/ds >= 0 there), in that order; ``("prolate",)`` at v = 1 (the sphere)."""
+    if v == 1.0:
+        return CANDIDATES[:1]
+    from .axisym import particle_meridian  # the solver side, loaded only when solving
+    from .elastic3d import ElasticVesicle3D
+
+    out = []
+    for family in CANDIDATES:
+        shape = ElasticVesicle3D(v, 1.0, family).rigid
+        if float(particle_meridian(shape, np.array([0.0]))[3][0]) >= 0.0:
+            out.append(family)
+    return tuple(out)
+
+
+def reference_shift(v: float, k: float, families: tuple[str, ...],
+                    modes: int) -> dict[str, float]:
+    """family -> k (B_free(family) - B_ref) (pi kappa2): what to add to that family's dE_el to
+    measure it from the reference, the family of least free bending B_free (units pi kappa1,
+    at ``modes``) among ``families``. Rigid (k = inf): 0 for the reference, which is then the
+    only family (a rigid particle is one frozen shape)."""
+    from .elastic3d import ElasticVesicle3D
+
+    bending = {fam: ElasticVesicle3D(v, 1.0, fam).free_bending(modes) for fam in families}
+    ref = min(bending, key=bending.get)
+    if not np.isfinite(k):
+        return {ref: 0.0}
+    return {fam: k * (b - bending[ref]) for fam, b in bending.items()}
+
+
+def lowest_over_families(tables: Mapping[str, pd.DataFrame],
+                         shifts: Mapping[str, float]) -> pd.DataFrame:
+    """One profile table of several families' profile tables of the same particle and tension.
+
+    Args:
+        tables: family -> its profile table (the columns of nlp.execute3d, one ``full_wrap``
+            row at f = 1, ``lowest`` within the family).
+        shifts: family -> what to add to its dE_el (:func:`reference_shift`).
+
+    Returns:
+        The rows of every family, dE_el on the common reference, ``branch`` prefixed with the
+        family (``prolate:axisymmetric``), ``lowest`` re-marked over all families: a row is
+        lowest where no other family's lowest curve (interpolated in f where it has no row)
+        lies below it. Of the enveloped rows only the lowest is kept, with gamma_eq the slope
+        of the straight join from the lowest state at the largest f below 1 (dE_el' =
+        2 gamma_eq), and on that state's branch.
+    """
+    parts = {}
+    for fam, table in tables.items():
+        t = table.copy()
+        t["dE_el"] = t["dE_el"] + shifts[fam]
+        t["branch"] = fam + SEP + t["branch"].astype(str)
+        parts[fam] = t
+    curves = {fam: _curve(t) for fam, t in parts.items()}
+    for fam, t in parts.items():
+        t["lowest"] = _below_others(t, {o: c for o, c in curves.items() if o != fam})
+    rows = pd.concat(list(parts.values()), ignore_index=True)
+    return _one_enveloped_row(rows)
+
+
+def _curve(t: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(f, dE_el) of a family's lowest states below f = 1, sorted in f."""
+    low = t[t["lowest"].astype(bool) & ~t["full_wrap"].astype(bool)].sort_values("f")
+    return low["f"].to_numpy(float), low["dE_el"].to_numpy(float)
+
+
+def _below_others(t: pd.DataFrame, others: Mapping[str, tuple[np.ndarray, np.ndarray]]
+                  ) -> pd.Series:
+    """The ``lowest`` flags of one family's rows against the other families' lowest curves."""
+    keep = t["lowest"].astype(bool) & ~t["full_wrap"].astype(bool)
+    f = t["f"].to_numpy(float)
+    for fs, es in others.values():
+        if not len(fs):
+            continue
+        inside = (f >= fs[0] - 1e-12) & (f <= fs[-1] + 1e-12)
+        lower = inside & (np.interp(f, fs, es) < t["dE_el"].to_numpy(float) - TIE)
+        keep &= ~lower
+    return keep | t["full_wrap"].astype(bool)
+
+
+def _one_enveloped_row(rows: pd.DataFrame) -> pd.DataFrame:
+    """``rows`` with only the lowest full_wrap row, joined to the last lowest state."""
+    full = rows["full_wrap"].astype(bool)
+    best = rows.loc[full, "dE_el"].idxmin()
+    rows = rows[~full | (rows.index == best)].copy()
+    low = rows[rows["lowest"].astype(bool) & ~rows["full_wrap"].astype(bool)]
+    last = low.loc[low["f"].idxmax()]
+    e_full = float(rows.loc[best, "dE_el"])
+    rows.loc[best, "gamma_eq"] = (e_full - float(last["dE_el"])) / (2.0 * (1.0 - last["f"]))
+    rows.loc[best, "branch"] = last["branch"]
+    rows.loc[best, "stop"] = last["stop"]
+    return rows.sort_values(["f", "branch"], kind="stable").reset_index(drop=True)

@@ -1,0 +1,120 @@
+"""The lowest state over the free-shape families of an elastic vesicle (nlp/families3d.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from nlp.case import CaseError, parse_case
+from nlp.families3d import SEP, lowest_over_families
+
+CASE = {"name": "t", "geometry": "axisymmetric",
+        "particle": {"reduced_volume": [0.95], "stiffness_ratio": [1], "family": "lowest"},
+        "membrane": {"tension": [1.0]}, "adhesion": [4],
+        "wrapping": {"f_step": 0.1}, "numerics": {"modes": 16}}
+
+
+def _table(fs, energies, slopes, branch="axisymmetric", full=None):
+    rows = [{"f": f, "branch": branch, "lowest": True, "dE_el": e, "gamma_eq": g,
+             "full_wrap": False, "stop": ""} for f, e, g in zip(fs, energies, slopes, strict=True)]
+    if full is not None:
+        rows.append({"f": 1.0, "branch": branch, "lowest": True, "dE_el": full,
+                     "gamma_eq": 0.0, "full_wrap": True, "stop": ""})
+    return pd.DataFrame(rows)
+
+
+def test_flags_follow_the_lower_family_and_its_interpolated_curve():
+    fs = np.array([0.0, 0.25, 0.5, 0.75])
+    a = _table(fs, 4.0 * fs, np.full(4, 2.0), full=5.0)               # dE = 4 f
+    b = _table([0.0, 0.25, 0.5, 0.6, 0.75], [1.0, 1.5, 2.0, 2.2, 2.5], [1.0] * 5, full=3.0)
+    out = lowest_over_families({"a": a, "b": b}, {"a": 0.0, "b": 0.0})
+    low = out[out["lowest"] & ~out["full_wrap"]]
+    # a = 4 f is lower below the crossing f = 1/3, b = 1 + 2 f above it; b's off-grid row at
+    # 0.6 (2.2) lies below a's curve interpolated there (2.4)
+    assert dict(zip(low["f"], low["branch"], strict=True)) == {
+        0.0: f"a{SEP}axisymmetric", 0.25: f"a{SEP}axisymmetric", 0.5: f"b{SEP}axisymmetric",
+        0.6: f"b{SEP}axisymmetric", 0.75: f"b{SEP}axisymmetric"}
+    full = out[out["full_wrap"]]
+    assert len(full) == 1 and float(full["dE_el"].iloc[0]) == 3.0
+    assert float(full["gamma_eq"].iloc[0]) == pytest.approx((3.0 - 2.5) / (2 * 0.25))
+
+
+def test_shift_moves_a_family_above_the_other():
+    fs = np.array([0.0, 0.5])
+    a = _table(fs, [0.0, 1.0], [1.0, 1.0], full=2.0)
+    b = _table(fs, [0.0, 0.9], [1.0, 1.0], full=1.9)
+    out = lowest_over_families({"a": a, "b": b}, {"a": 0.0, "b": 0.2})
+    low = out[out["lowest"]]
+    assert set(low["branch"]) == {f"a{SEP}axisymmetric"}
+    assert float(low.loc[low["full_wrap"], "dE_el"].iloc[0]) == 2.0
+
+
+def test_shift_is_k_times_the_difference_of_free_bending():
+    from nlp.families3d import reference_shift
+
+    one = reference_shift(0.95, 1.0, ("prolate", "oblate"), 16)
+    five = reference_shift(0.95, 5.0, ("prolate", "oblate"), 16)
+    assert one["prolate"] == five["prolate"] == 0.0
+    assert five["oblate"] == pytest.approx(5.0 * one["oblate"], rel=1e-12)
+    assert 0.08 < one["oblate"] < 0.09          # B_free 8.85 oblate against 8.76 prolate
+    assert reference_shift(0.95, math.inf, ("prolate", "oblate"), 16) == {"prolate": 0.0}
+
+
+def test_family_lowest_is_a_case_value_and_others_are_refused():
+    case = parse_case(CASE)
+    assert [p.family for p in case.sweep()] == ["lowest"]
+    bad = {**CASE, "particle": {**CASE["particle"], "family": "biconcave"}}
+    with pytest.raises(CaseError, match="particle.family.*lowest"):
+        parse_case(bad)
+
+
+@pytest.fixture(scope="module")
+def soft():
+    """v = 0.95, k = 1, sigma-bar 1, 16 modes, f_step 0.1: both families, one reference."""
+    from nlp.execute3d import compute_profile3d
+
+    case = parse_case(CASE)
+    table, _ = compute_profile3d(case, case.sweep()[0])
+    return table
+
+
+def test_a_state_reached_from_both_families_has_one_energy(soft):
+    """A vesicle that soft forgets its free family once partly wrapped (docs/findings.md): the
+    same state (same gamma_eq) reached from the prolate and from the oblate free shape has the
+    same dE_el on the common reference. Without the shift k (B_oblate - B_prolate) = 0.084
+    they would differ by that. (Grid rows only: the approach rows beyond f = 0.9 close the
+    neck, where the two continuations differ by ~4e-6.)"""
+    rows = soft[~soft["full_wrap"] & (soft["f"] > 0) & (soft["f"] <= 0.9 + 1e-9)]
+    fam = rows["branch"].str.split(SEP).str[0]
+    same = 0
+    for _, g in rows.groupby("f"):
+        pro, obl = g[fam[g.index] == "prolate"], g[fam[g.index] == "oblate"]
+        for _, p in pro.iterrows():
+            for _, o in obl.iterrows():
+                if abs(p["gamma_eq"] - o["gamma_eq"]) < 1e-4:
+                    assert p["dE_el"] == pytest.approx(o["dE_el"], abs=1e-6)
+                    same += 1
+    assert same >= 5
+
+
+def test_the_lowest_over_families_is_sound(soft):
+    from nlp.elastic3d import ElasticVesicle3D, enveloped_energy
+    from nlp.lowest import violations
+
+    assert violations(soft) == []
+    assert set(soft["branch"].str.split(SEP).str[0]) == {"prolate", "oblate"}
+    assert soft.loc[soft["f"] == 0.0, "lowest"].sum() == 1
+    for f, g in soft[~soft["full_wrap"]].groupby("f"):
+        assert g.loc[g["lowest"], "dE_el"].min() == pytest.approx(g["dE_el"].min(), abs=1e-12)
+    full = soft[soft["full_wrap"]]
+    assert len(full) == 1
+    # the enveloped state is the reference (prolate) free shape: B_free + 2 sigma-bar
+    e_full = enveloped_energy(ElasticVesicle3D(0.95, 1.0, "prolate"), 1.0)
+    assert float(full["dE_el"].iloc[0]) == pytest.approx(e_full, abs=1e-12)
+    last = soft[soft["lowest"] & ~soft["full_wrap"]].sort_values("f").iloc[-1]
+    join = (e_full - last["dE_el"]) / (2.0 * (1.0 - last["f"]))
+    assert float(full["gamma_eq"].iloc[0]) == pytest.approx(join, rel=1e-12)
+    assert math.isfinite(join)
