@@ -107,7 +107,7 @@ def test_the_lowest_over_families_is_sound(soft):
     assert violations(soft) == []
     assert set(soft["branch"].str.split(SEP).str[0]) == {"prolate", "oblate"}
     assert soft.loc[soft["f"] == 0.0, "lowest"].sum() == 1
-    for f, g in soft[~soft["full_wrap"]].groupby("f"):
+    for _, g in soft[~soft["full_wrap"]].groupby("f"):
         assert g.loc[g["lowest"], "dE_el"].min() == pytest.approx(g["dE_el"].min(), abs=1e-12)
     full = soft[soft["full_wrap"]]
     assert len(full) == 1
