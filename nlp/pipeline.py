@@ -11,12 +11,14 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from . import figures, phases
 from .case import Case
 from .continuation import COLUMNS, SHAPE_COLUMNS, symmetry_window
 from .execute import ProfileResult, run_inputs, run_sweep
+from .families3d import SEP
 from .store import FLOAT_FORMAT, OutputSet, check_output_folder, write_csv_atomic
 from .units import energy_kBT_per_nm
 
@@ -138,10 +140,11 @@ def _with_units(case: Case, df: pd.DataFrame) -> pd.DataFrame:
 
 def _metastable3d(profiles: pd.DataFrame, bounds: pd.DataFrame) -> pd.DataFrame:
     """Axisymmetric boundaries: ``gamma_fw_metastable`` is the least gamma_eq of the lowest
-    branch beyond its maximum (Deserno's "enveloped state metastable down to", 2.738 at
-    sigma-bar = 2): gamma_eq rises again as the neck closes, so the enveloped or nearly
-    enveloped state is a local minimum above that value. (The slope at the full_wrap row, the
-    planar definition, is copied from the last resolved state and depends on the modes.)"""
+    branch beyond its maximum, on its last family's stretch (:func:`_last_family`). This is
+    Deserno's "enveloped state metastable down to", 2.738 at sigma-bar = 2: gamma_eq rises
+    again as the neck closes, so the enveloped or nearly enveloped state is a local minimum
+    above that value. (The slope at the full_wrap row, the planar definition, is the straight
+    join's, which depends on the last resolved f.)"""
     keys = ["v", "k", "sigma", *ID_COLUMNS_3D]
     out = bounds.copy()
     for i, row in out.iterrows():
@@ -153,10 +156,22 @@ def _metastable3d(profiles: pd.DataFrame, bounds: pd.DataFrame) -> pd.DataFrame:
         sel = sel[sel["lowest"] & sel["converged"] & ~sel["full_wrap"] & (sel["f"] > 0)]
         if sel.empty:
             continue
-        sel = sel.sort_values("f")
+        sel = _last_family(sel.sort_values("f"))
         top = int(sel["gamma_eq"].to_numpy(float).argmax())
         out.loc[i, "gamma_fw_metastable"] = float(sel["gamma_eq"].iloc[top:].min())
     return out
+
+
+def _last_family(low: pd.DataFrame) -> pd.DataFrame:
+    """The rows of a lowest curve (sorted in f) from where its last free-shape family took
+    over (branches ``family:branch`` of a ``family: lowest`` profile, nlp/families3d.py); all
+    rows otherwise. Where the lowest state changes family the curve has a corner, not a
+    maximum of gamma_eq that a nearly enveloped state of the last family lies beyond."""
+    family = low["branch"].astype(str).str.split(SEP).str[0].to_numpy()
+    if not low["branch"].astype(str).str.contains(SEP, regex=False).any():
+        return low
+    changed = np.flatnonzero(family[1:] != family[:-1])
+    return low.iloc[int(changed[-1]) + 1:] if len(changed) else low
 
 
 def run_case(case: Case, out_dir: Path | None = None, *, workers: int | None = None,
