@@ -28,8 +28,10 @@ LOWEST = "lowest"
 #: The free-shape families a ``family: lowest`` point may be wrapped from (the stomatocyte
 #: wraps only to its rim: docs/axisymmetric.md).
 CANDIDATES = ("prolate", "oblate")
-#: Energy tolerance (pi kappa2) of the ``lowest`` flag across families.
-TIE = 1e-12
+#: Two families' states at the same f are the same state within this (pi kappa2): a soft
+#: vesicle reached from either free shape is one state (test_families3d), and the lowest flag
+#: then goes to the family of least free bending.
+SAME = 1e-6
 #: Separator of a family and its branch in a combined table's ``branch`` (``oblate:flattened``).
 SEP = ":"
 
@@ -78,9 +80,10 @@ def lowest_over_families(tables: Mapping[str, pd.DataFrame],
         The rows of every family, dE_el on the common reference, ``branch`` prefixed with the
         family (``prolate:axisymmetric``), ``lowest`` re-marked over all families: a row is
         lowest where no other family's lowest curve (interpolated in f where it has no row)
-        lies below it. Of the enveloped rows only the lowest is kept, with gamma_eq the slope
-        of the straight join from the lowest state at the largest f below 1 (dE_el' =
-        2 gamma_eq), and on that state's branch.
+        lies below it (within :data:`SAME`, a tie, the family of the smaller shift wins).
+        Of the enveloped rows only the lowest is kept, with gamma_eq the slope of the
+        straight join from the lowest state at the largest f below 1 (dE_el' = 2 gamma_eq),
+        and on that state's branch.
     """
     parts = {}
     for fam, table in tables.items():
@@ -89,8 +92,11 @@ def lowest_over_families(tables: Mapping[str, pd.DataFrame],
         t["branch"] = fam + SEP + t["branch"].astype(str)
         parts[fam] = t
     curves = {fam: _curve(t) for fam, t in parts.items()}
-    for fam, t in parts.items():
-        t["lowest"] = _below_others(t, {o: c for o, c in curves.items() if o != fam})
+    order = sorted(parts, key=lambda fam: shifts[fam])      # the reference first
+    for i, fam in enumerate(order):
+        t = parts[fam]
+        t["lowest"] = _below_others(t, {o: curves[o] for o in order[:i]}, first=False)
+        t["lowest"] &= _below_others(t, {o: curves[o] for o in order[i + 1:]}, first=True)
     rows = pd.concat(list(parts.values()), ignore_index=True)
     return _one_enveloped_row(rows)
 
@@ -101,16 +107,19 @@ def _curve(t: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     return low["f"].to_numpy(float), low["dE_el"].to_numpy(float)
 
 
-def _below_others(t: pd.DataFrame, others: Mapping[str, tuple[np.ndarray, np.ndarray]]
-                  ) -> pd.Series:
-    """The ``lowest`` flags of one family's rows against the other families' lowest curves."""
+def _below_others(t: pd.DataFrame, others: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                  first: bool) -> pd.Series:
+    """The ``lowest`` flags of one family's rows against the lowest curves of ``others``: a
+    row stays lowest unless another curve lies below it by more than :data:`SAME` (``first``:
+    this family wins a tie) or at all, within SAME (the others win ties)."""
     keep = t["lowest"].astype(bool) & ~t["full_wrap"].astype(bool)
     f = t["f"].to_numpy(float)
+    tie = -SAME if first else SAME
     for fs, es in others.values():
         if not len(fs):
             continue
         inside = (f >= fs[0] - 1e-12) & (f <= fs[-1] + 1e-12)
-        lower = inside & (np.interp(f, fs, es) < t["dE_el"].to_numpy(float) - TIE)
+        lower = inside & (np.interp(f, fs, es) < t["dE_el"].to_numpy(float) + tie)
         keep &= ~lower
     return keep | t["full_wrap"].astype(bool)
 

@@ -29,17 +29,30 @@ def _table(fs, energies, slopes, branch="axisymmetric", full=None):
 def test_flags_follow_the_lower_family_and_its_interpolated_curve():
     fs = np.array([0.0, 0.25, 0.5, 0.75])
     a = _table(fs, 4.0 * fs, np.full(4, 2.0), full=5.0)               # dE = 4 f
-    b = _table([0.0, 0.25, 0.5, 0.6, 0.75], [1.0, 1.5, 2.0, 2.2, 2.5], [1.0] * 5, full=3.0)
+    b = _table([0.0, 0.25, 0.5, 0.6, 0.75], [1.0, 1.4, 1.9, 2.1, 2.4], [1.0] * 5, full=3.0)
     out = lowest_over_families({"a": a, "b": b}, {"a": 0.0, "b": 0.0})
     low = out[out["lowest"] & ~out["full_wrap"]]
-    # a = 4 f is lower below the crossing f = 1/3, b = 1 + 2 f above it; b's off-grid row at
-    # 0.6 (2.2) lies below a's curve interpolated there (2.4)
+    # a = 4 f is lower below the crossing near f = 0.4, b = 1 + 1.8 f (about) above it; b's
+    # off-grid row at 0.6 (2.1) lies below a's curve interpolated there (2.4)
     assert dict(zip(low["f"], low["branch"], strict=True)) == {
         0.0: f"a{SEP}axisymmetric", 0.25: f"a{SEP}axisymmetric", 0.5: f"b{SEP}axisymmetric",
         0.6: f"b{SEP}axisymmetric", 0.75: f"b{SEP}axisymmetric"}
     full = out[out["full_wrap"]]
     assert len(full) == 1 and float(full["dE_el"].iloc[0]) == 3.0
-    assert float(full["gamma_eq"].iloc[0]) == pytest.approx((3.0 - 2.5) / (2 * 0.25))
+    assert float(full["gamma_eq"].iloc[0]) == pytest.approx((3.0 - 2.4) / (2 * 0.25))
+
+
+def test_a_tie_goes_to_the_family_of_least_free_bending():
+    fs = np.array([0.0, 0.5])
+    a = _table(fs, [0.0, 1.0 + 5e-7], [1.0, 1.0], full=2.0)
+    b = _table(fs, [0.0, 1.0], [1.0, 1.0], full=2.0)
+    out = lowest_over_families({"a": a, "b": b}, {"a": 0.0, "b": 0.1})
+    at = out[(out["f"] == 0.5)]
+    assert list(at.loc[at["lowest"], "branch"]) == [f"a{SEP}axisymmetric"]
+    b2 = _table(fs, [0.0, 1.0 - 2e-6], [1.0, 1.0], full=2.0)      # clearly lower: b wins
+    out = lowest_over_families({"a": a, "b": b2}, {"a": 0.0, "b": 0.0})
+    at = out[(out["f"] == 0.5)]
+    assert list(at.loc[at["lowest"], "branch"]) == [f"b{SEP}axisymmetric"]
 
 
 def test_shift_moves_a_family_above_the_other():
@@ -107,8 +120,9 @@ def test_the_lowest_over_families_is_sound(soft):
     assert violations(soft) == []
     assert set(soft["branch"].str.split(SEP).str[0]) == {"prolate", "oblate"}
     assert soft.loc[soft["f"] == 0.0, "lowest"].sum() == 1
-    for _, g in soft[~soft["full_wrap"]].groupby("f"):
-        assert g.loc[g["lowest"], "dE_el"].min() == pytest.approx(g["dE_el"].min(), abs=1e-12)
+    for _, g in soft[~soft["full_wrap"]].groupby("f"):      # ties (SAME) go to the prolate
+        assert g.loc[g["lowest"], "dE_el"].min() == pytest.approx(g["dE_el"].min(), abs=1e-6)
+        assert g["lowest"].sum() == 1
     full = soft[soft["full_wrap"]]
     assert len(full) == 1
     # the enveloped state is the reference (prolate) free shape: B_free + 2 sigma-bar
