@@ -1,14 +1,15 @@
 # The design question in 3D: from which reduced volume v on is a soft vesicle particle
-# (prolate free shape, k = kappa1/kappa2 = 1, geometry: axisymmetric) fully wrapped by a membrane
-# of sigma-bar = 1 at adhesion gamma-bar = 15? At v = 1 the particle is the sphere (full
-# wrapping stable above gamma-bar = 5.1, docs/axisymmetric.md); at v = 0.8 full wrapping becomes
-# as stable as partial only at gamma-bar = 17.3 (results/vesicle3d). `nlp design
+# (k = kappa1/kappa2 = 1, geometry: axisymmetric; family: lowest, the lowest state over its
+# prolate and, where it is convex at the pole (v >~ 0.88), oblate free shapes) fully wrapped by
+# a membrane of sigma-bar = 1 at adhesion gamma-bar = 15? At v = 1 the particle is the sphere
+# (full wrapping stable above gamma-bar = 5.1, docs/axisymmetric.md); at v = 0.8 full wrapping
+# becomes as stable as partial only at gamma-bar = 22.4 (results/vesicle3d, 40 modes). `nlp design
 # cases/design3d.yaml` bisects between them (docs/design.md).
 name: design3d
-description: Smallest reduced volume at which a soft (k = 1) prolate vesicle particle is fully wrapped.
+description: Smallest reduced volume at which a soft (k = 1) vesicle particle is fully wrapped.
 geometry: axisymmetric
 particle:
-  family: prolate
+  family: lowest
   stiffness_ratio: 1          # no reduced_volume: v is searched over design.reduced_volume
 membrane:
   tension: 1
