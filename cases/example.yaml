@@ -23,9 +23,10 @@ particle:
 #                                 # a vesicle particle of reduced volume v = V / (4 pi a^3 / 3)
 #                                 # in (0, 1], elastic (k = kappa1 / kappa2 <= 1e6) or rigid (its
 #                                 # free shape frozen); family prolate | oblate (wrapped from that
-#                                 # free shape) or lowest (every family convex at its pole, one
-#                                 # energy reference, the lowest state over them at each f;
-#                                 # oblate shapes biconcave at the pole, v <~ 0.88, are refused)
+#                                 # free shape) or lowest (the default: every family convex at
+#                                 # its pole, one energy reference, the lowest state over them
+#                                 # at each f; oblate shapes biconcave at the pole, v <~ 0.88,
+#                                 # are refused)
 # Every particle has area 4 pi a^2 (a = sqrt(A / 4 pi), also units.radius_nm); energies are in
 # pi kappa2. Not implemented (refused with one line): sigma-bar = 0, elastic spheroids,
 # numerics.outer, numerics.ipopt, wrapping.branches. Default

@@ -512,7 +512,7 @@ def _vesicle3d(src: str, at: str, p: Mapping[str, Any], ks: tuple) -> tuple[tupl
     if any(math.isfinite(k) and not k <= MAX_STIFFNESS_3D for k in ks):
         _fail(src, f"{at}.stiffness_ratio", "too large for an elastic particle",
               p["stiffness_ratio"], f"k <= {MAX_STIFFNESS_3D:g} or rigid")
-    fam = p.get("family", "prolate")
+    fam = p.get("family", LOWEST)
     fams = tuple(dict.fromkeys(fam if isinstance(fam, list) else [fam]))
     for i, x in enumerate(fams):
         _choice(src, f"{at}.family" + (f"[{i}]" if isinstance(fam, list) else ""), x,
