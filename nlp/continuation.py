@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from . import geometry
+from .cost import ProfileStats, Solve
 from .free_shape import lobe_point
 from .lowest import Violation, violations
 from .onset import onset_gamma
@@ -42,7 +43,6 @@ from .particle import Particle
 from .stability import symmetric_state_unstable
 from .state import (
     Numerics,
-    Solve,
     State,
     Variant,
     asymmetric_perturbation,
@@ -152,41 +152,6 @@ class Branch:
         fs = [s.f for s in self.states.values()] + ([self.full.f] if self.full else []) + \
             ([0.0] if self.onset is not None else [])
         return (min(fs), max(fs)) if fs else (math.nan, math.nan)
-
-
-@dataclass(frozen=True)
-class ProfileStats:
-    """What computing a profile cost (like PyBaMM's ``Solution`` counters): the states solved
-    (:func:`nlp.solve_state` calls) and how many did not converge, every Ipopt solve they took
-    (:class:`nlp.state.Solve`, in order), the seconds spent building NLPs (first use of a
-    variant in this process), the profile's wall time (s), and the second-order stability
-    tests of symmetric states (:func:`nlp.stability.symmetric_state_unstable`: how many, and
-    their seconds)."""
-
-    states: int
-    failed: int
-    solves: tuple[Solve, ...]
-    build_s: float
-    wall_s: float
-    stability_tests: int = 0
-    stability_s: float = 0.0
-
-    def count(self, contact: bool | None = None) -> int:
-        """Ipopt solves (``contact``: only those with / without non-penetration rows)."""
-        return len(self._of(contact))
-
-    def iterations(self, contact: bool | None = None) -> int:
-        """Ipopt iterations, summed (``contact`` as for :meth:`count`)."""
-        return sum(s.iterations for s in self._of(contact))
-
-    def seconds(self, part: str = "ipopt_s", contact: bool | None = None) -> float:
-        """Summed time of one part of the solves: ``ipopt_s``, ``hessian_s`` or ``decode_s``."""
-        if part not in ("ipopt_s", "hessian_s", "decode_s"):
-            raise ValueError(f"part must be ipopt_s, hessian_s or decode_s, got {part!r}")
-        return float(sum(getattr(s, part) for s in self._of(contact)))
-
-    def _of(self, contact: bool | None) -> list[Solve]:
-        return [s for s in self.solves if contact is None or s.variant.contact == contact]
 
 
 @dataclass(frozen=True)

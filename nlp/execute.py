@@ -55,14 +55,14 @@ INTERRUPT_GRACE_S = 3.0
 #: Source files whose content determines a profile; their hash versions the cache.
 _SOLVER_FILES = ("fourier.py", "free_shape.py", "geometry.py", "hessian.py", "state.py",
                  "stability.py", "continuation.py", "particle.py", "validation.py", "tables.py",
-                 "lowest.py", "onset.py", "stops.py", "numerics.py")
+                 "lowest.py", "onset.py", "stops.py", "numerics.py", "cost.py")
 
 
 #: The same for axisymmetric points (nlp/axisym.py, what it imports, nlp/execute3d.py); planar
 #: points never hash these, so 3D work leaves their cache keys unchanged.
 _SOLVER_FILES_3D = ("axisym.py", "elastic3d.py", "continuation3d.py", "shapes3d.py",
                     "execute3d.py", "fourier.py", "geometry.py", "tables.py", "validation.py",
-                    "lowest.py", "stops.py")
+                    "lowest.py", "stops.py", "cost.py")
 
 
 def _hash_files(names: Sequence[str]) -> str:

@@ -53,6 +53,7 @@ import casadi as ca
 import numpy as np
 
 from . import geometry
+from .cost import Solve
 from .fourier import SineRegion, gauss_legendre
 from .free_shape import FreeShape, ellipse_shape, free_shape
 from .hessian import ClosedFormHessian, ContactHessian
@@ -589,19 +590,6 @@ def _closed_form_hessian(variant: Variant, w: ca.MX, p: ca.MX, play: Layout, lay
 
 
 # ----------------------------------------------------------------------------- the State
-
-
-@dataclass(frozen=True)
-class Solve:
-    """One Ipopt solve of a state's NLP: its variant, iterations and wall times (s): the solver
-    call (``ipopt_s``; of it, Ipopt's Lagrangian Hessian ``hessian_s``, 0 where not timed) and
-    the decoding of its solution (``decode_s``: geometry and the crossing check)."""
-
-    variant: Variant
-    iterations: int
-    ipopt_s: float
-    decode_s: float
-    hessian_s: float = 0.0
 
 
 @dataclass(frozen=True)

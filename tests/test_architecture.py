@@ -166,7 +166,8 @@ def test_one_owner_per_input_rule():
 #: table side (phases, plots, figures) is its own column: it must not reach the solver side.
 LAYERS = {
     1: {"fourier", "hessian", "geometry", "free_shape", "particle", "validation", "units",
-        "style", "tables", "store", "lowest", "shapes3d", "stops", "numerics"},
+        "style", "tables", "store", "lowest", "shapes3d", "stops", "numerics",
+        "cost"},
     2: {"state", "axisym", "elastic3d"},
     3: {"stability", "onset"},
     4: {"continuation", "continuation3d"},

@@ -120,7 +120,7 @@ def test_planar_cache_key_does_not_hash_the_3d_code():
     h = hashlib.sha256()
     for name in ("fourier.py", "free_shape.py", "geometry.py", "hessian.py", "state.py",
                  "stability.py", "continuation.py", "particle.py", "validation.py", "tables.py",
-                 "lowest.py", "onset.py", "stops.py", "numerics.py"):
+                 "lowest.py", "onset.py", "stops.py", "numerics.py", "cost.py"):
         h.update((HERE / name).read_bytes())
     assert execute.solver_version() == h.hexdigest()[:16]
     planar = parse_case({"name": "p", "particle": {"reduced_area": 0.8, "stiffness_ratio": 1},
