@@ -38,7 +38,9 @@ is then the cap's fraction of the meridian's arclength, and there are no non-pen
 crossing is reported as not converged).
 
 Public: :class:`Particle3D`, :class:`Numerics3D`, :func:`solve_state3d` (:class:`State3D`),
-:func:`cap_energy`, :func:`meridian`, :func:`particle_meridian`, :func:`check_sigma`. Profiles
+:func:`cap_energy`, :func:`meridian`, :func:`particle_meridian`, :func:`check_sigma`; for
+nlp.elastic3d's NLP too: :func:`run_ipopt` (one Ipopt call, :class:`IpoptRun`, its
+:class:`nlp.cost.Solve` record with a :class:`Variant3D`) and :func:`timed_build`. Profiles
 and transitions are in :mod:`nlp.continuation3d`, the particle shapes in :mod:`nlp.shapes3d`.
 
 Decision variables: theta_c, the outer amplitudes, beta, the outer arclength L and r at the
@@ -54,12 +56,15 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
 
+from .cost import Solve
 from .fourier import SineRegion, gauss_legendre, integration_matrix
 from .geometry import points_in_polygon
 from .shapes3d import AREA_NODES, spheroid_scale, vesicle_free_shape
@@ -222,6 +227,17 @@ class Numerics3D:
 
 
 @dataclass(frozen=True)
+class Variant3D:
+    """Which axisymmetric NLP a solve used (:class:`nlp.cost.Solve`): ``kind`` ``"rigid"``
+    (:func:`problem3d`) or ``"elastic"`` (:func:`nlp.elastic3d.problem_elastic3d`), with the
+    non-penetration rows (``contact``), with the rigid meridian as data (``general``)."""
+
+    kind: str
+    contact: bool = False
+    general: bool = False
+
+
+@dataclass(frozen=True)
 class Problem3D:
     """A built axisymmetric NLP: the Ipopt solver and what decodes its results."""
 
@@ -238,6 +254,7 @@ class Problem3D:
     n_g: int = 0
     n_eq: int = 0
     n_r: int = 0                   # nodes: r (then z, contact variant) are the last variables
+    variant: Variant3D = Variant3D("rigid")
 
 
 def node_grading(tau: np.ndarray, mu: float) -> tuple[np.ndarray, np.ndarray]:
@@ -384,7 +401,7 @@ def _build(numerics: Numerics3D, contact: bool, general: bool) -> Problem3D:
                      ca.Function("parts", [w, p], [ca.vertcat(cap_bend, cap_tens, out_bend,
                                                               out_tens, tail)]),
                      reg, float(np.diff(g_tau)[0]), int(w.numel()), int(g.numel()),
-                     2 + (2 if contact else 1) * nq, nq)
+                     2 + (2 if contact else 1) * nq, nq, Variant3D("rigid", contact, general))
 
 
 def check_sigma(sigma: object) -> float:
@@ -414,6 +431,11 @@ class State3D:
             bending and tension, far field.
         converged: Ipopt succeeded and residual < 1e-8 (non-penetration included when the
             ``contact`` rows are on; without them ``penetration`` is below PENETRATION_TOL).
+        iterations: Ipopt iterations of the state's own NLP (a re-solve with the
+            non-penetration rows included); solve_s: wall time of the state's solve (s).
+        solves: every Ipopt solve it took (:class:`nlp.cost.Solve`, in order: an elastic
+            state's cold start from the rigid state included); build_s: of solve_s, building
+            NLPs (s; 0 when every NLP it used was built before, in this process).
     """
 
     particle: Particle3D
@@ -439,6 +461,8 @@ class State3D:
     contact: bool = False          # solved with the non-penetration rows
     penetration: float = 0.0       # max of 1 - (r/b)^2 - (z/qb)^2 over the outer nodes (>= 0)
     f_contact: float = math.nan    # the cap's area / 4 pi: f, or more where the membrane lies
+    solves: tuple[Solve, ...] = field(default=(), repr=False)
+    build_s: float = 0.0
 
     def outer_sines(self) -> tuple[np.ndarray, float]:
         """The outer membrane's sine amplitudes of its tangent angle and its end angle beta."""
@@ -546,28 +570,33 @@ def solve_state3d(particle: Particle3D, sigma: float, f: float, *, modes: int = 
     sigma = check_sigma(sigma)
     f = check_wrapping_degree(f)
     numerics = numerics or Numerics3D(modes=check_modes(modes))
+    t0 = time.perf_counter()
     contact = False
     lam_g = None
+    gen = particle.general
+    build_s = 0.0
     if x0 is None:
         if guess is not None and guess.numerics == numerics:
             x0, lam_g, contact = guess.x, guess.lam_g, guess.contact
         else:
-            x0 = _cold_guess(problem3d(numerics, general=particle.general), particle, sigma,
-                             f, _params(particle, sigma, f, numerics))
-    t0 = time.perf_counter()
-    gen = particle.general
-    st = _solve(problem3d(numerics, contact and not gen, gen), particle, sigma, f, x0, lam_g,
-                cover)
+            prob, build_s = timed_build(problem3d, _build, numerics, False, gen)
+            x0 = _cold_guess(prob, particle, sigma, f, _params(particle, sigma, f, numerics))
+    prob, more = timed_build(problem3d, _build, numerics, contact and not gen, gen)
+    st = _solve(prob, particle, sigma, f, x0, lam_g, cover)
     if gen:
         st.penetration = 0.0                      # measured for spheroids only
         if _enters(particle, st):
             st.converged, st.status = False, "membrane enters the particle"
     elif not contact and st.penetration > PENETRATION_TOL:
         # the membrane entered the particle: solve again with the non-penetration rows
-        st2 = _solve(problem3d(numerics, True), particle, sigma, f, st.x, None, cover)
+        prob, extra = timed_build(problem3d, _build, numerics, True, False)
+        more += extra
+        st2 = _solve(prob, particle, sigma, f, st.x, None, cover)
         st2.iterations += st.iterations
+        st2.solves = st.solves + st2.solves
         st = st2
     st.solve_s = time.perf_counter() - t0
+    st.build_s = build_s + more
     return st
 
 
@@ -598,26 +627,86 @@ def _solve(prob: Problem3D, particle: Particle3D, sigma: float, f: float, x0: np
         ubg[0] = np.inf                       # cap area >= 4 pi f: may lie beyond f
     if len(x0) != prob.n_w:
         x0, lam_g = _to_layout(prob, x0, p), None
+
+    def decode(run: IpoptRun) -> State3D:
+        x, g = run.x, run.g
+        r, z, psi, edge, outside = (np.array(a).ravel() for a in prob.shape(x, p))
+        neck = float(min(r.min(), edge[0]))
+        resolved = neck >= NECK_NODES * prob.edge_spacing * float(x[n + 2])
+        return State3D(particle, f, sigma, run.objective, -0.5 * run.lam_f, float(edge[2]),
+                       neck, run.residual, run.success and run.residual < 1e-8, run.status,
+                       run.iterations, 0.0, x, run.lam_g, numerics, r, z,
+                       (float(edge[0]), float(edge[1])), resolved,
+                       dict(zip(PARTS, np.array(prob.parts(x, p)).ravel().tolist(),
+                                strict=True)),
+                       prob.contact, float(max(0.0, -outside.min())), f + 0.5 * float(g[0]))
+
+    return run_ipopt(prob.solver, prob.constraints, prob.variant, (x0, lam_g), p,
+                     (lbx, ubx, lbg, ubg), decode)
+
+
+#: What :func:`run_ipopt` decodes a solution into (a state with a ``solves`` field).
+S = TypeVar("S", bound=State3D)
+
+
+@dataclass(frozen=True)
+class IpoptRun:
+    """One Ipopt call's solution: the variables ``x``, the constraints' multipliers ``lam_g``,
+    the multiplier of the parameter f (``lam_f``, the first parameter), the objective, the
+    constraint values ``g`` at x, their largest violation of [lbg, ubg] (``residual``), and
+    Ipopt's success, return status and iterations."""
+
+    x: np.ndarray
+    lam_g: np.ndarray
+    lam_f: float
+    objective: float
+    g: np.ndarray
+    residual: float
+    success: bool
+    status: str
+    iterations: int
+
+
+def run_ipopt(solver: ca.Function, constraints: ca.Function, variant: Variant3D,
+              start: tuple[np.ndarray, np.ndarray | None], p: np.ndarray,
+              bounds: tuple[np.ndarray, ...], decode: Callable[[IpoptRun], S]) -> S:
+    """One Ipopt solve of an axisymmetric NLP (rigid or elastic): ``solver`` from ``start`` =
+    (x0, lam_g0 or None; a lam_g0 of another length is dropped) at parameters ``p`` within
+    ``bounds`` = (lbx, ubx, lbg, ubg); ``constraints`` (w, p) -> g re-evaluates the rows at the
+    solution. Returns ``decode`` of the :class:`IpoptRun`, carrying this solve's
+    :class:`nlp.cost.Solve` record (Ipopt, Hessian and decoding seconds) as its ``solves``."""
+    x0, lam_g = start
+    lbx, ubx, lbg, ubg = bounds
     args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    if lam_g is not None and len(lam_g) == prob.n_g:
+    if lam_g is not None and len(lam_g) == len(lbg):
         args["lam_g0"] = lam_g
-    sol = prob.solver(**args)
-    stats = prob.solver.stats()
+    t0 = time.perf_counter()
+    sol = solver(**args)
+    t1 = time.perf_counter()
+    stats = solver.stats()
     x = np.array(sol["x"]).ravel()
-    g = np.array(prob.constraints(x, p)).ravel()
+    g = np.array(constraints(x, p)).ravel()
     viol = np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
-    residual = float(viol.max())
-    r, z, psi, edge, outside = (np.array(a).ravel() for a in prob.shape(x, p))
-    lam_f = float(np.array(sol["lam_p"]).ravel()[0])
-    ok = bool(stats["success"]) and residual < 1e-8
-    neck = float(min(r.min(), edge[0]))
-    resolved = neck >= NECK_NODES * prob.edge_spacing * float(x[n + 2])
-    return State3D(particle, f, sigma, float(sol["f"]), -0.5 * lam_f, float(edge[2]),
-                   neck, residual, ok, str(stats["return_status"]),
-                   int(stats.get("iter_count", 0)), 0.0, x, np.array(sol["lam_g"]).ravel(),
-                   numerics, r, z, (float(edge[0]), float(edge[1])), resolved,
-                   dict(zip(PARTS, np.array(prob.parts(x, p)).ravel().tolist(), strict=True)),
-                   prob.contact, float(max(0.0, -outside.min())), f + 0.5 * float(g[0]))
+    run = IpoptRun(x, np.array(sol["lam_g"]).ravel(), float(np.array(sol["lam_p"]).ravel()[0]),
+                   float(sol["f"]), g, float(viol.max()), bool(stats["success"]),
+                   str(stats["return_status"]), int(stats.get("iter_count", 0)))
+    state = decode(run)
+    state.solves = (Solve(variant, run.iterations, ipopt_s=t1 - t0,
+                          decode_s=time.perf_counter() - t1,
+                          hessian_s=float(stats.get("t_wall_nlp_hess_l", 0.0))),)
+    return state
+
+
+#: What an NLP builder returns (:func:`timed_build`).
+P = TypeVar("P")
+
+
+def timed_build(make: Callable[..., P], cached: Callable, *args: object) -> tuple[P, float]:
+    """``make(*args)`` and the seconds it spent building: its time if the ``lru_cache`` d
+    builder ``cached`` behind it missed (built a new NLP), else 0."""
+    misses, t0 = cached.cache_info().misses, time.perf_counter()
+    out = make(*args)
+    return out, (time.perf_counter() - t0 if cached.cache_info().misses > misses else 0.0)
 
 
 # ----------------------------------------------------------------------------- closed forms

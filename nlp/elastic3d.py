@@ -57,9 +57,11 @@ from .axisym import (
     NECK_NODES,
     R_MIN,
     SHAPE_MODES3D,
+    IpoptRun,
     Numerics3D,
     Particle3D,
     State3D,
+    Variant3D,
     cap_energy,
     check_sigma,
     decay_length,
@@ -67,8 +69,10 @@ from .axisym import (
     node_grading,
     outer_membrane,
     particle_meridian,
+    run_ipopt,
     solve_state3d,
     tail_coefficient,
+    timed_build,
 )
 from .fourier import SineRegion, gauss_legendre
 from .geometry import points_in_polygon
@@ -205,6 +209,7 @@ class ProblemE3D:
     n_w: int = 0
     n_g: int = 0
     n_eq: int = 0                  # equality rows; the rest (contact variant) are >= 0
+    variant: Variant3D = Variant3D("elastic")
 
 
 def _layout(n: int, nq: int, nqo: int) -> dict[str, slice]:
@@ -323,7 +328,8 @@ def _build(numerics: Numerics3D, contact: bool) -> ProblemE3D:
     g_tau, _ = node_grading(reg.tau, numerics.grading)
     return ProblemE3D(numerics, solver, ca.Function("g", [w, p], [g]), shape,
                       ca.Function("parts", [w, p], [parts]), reg, preg,
-                      float(np.diff(g_tau)[0]), int(w.numel()), int(g.numel()), n_eq)
+                      float(np.diff(g_tau)[0]), int(w.numel()), int(g.numel()), n_eq,
+                      Variant3D("elastic", contact))
 
 
 def _params(particle: ElasticVesicle3D, sigma: float, f: float,
@@ -335,8 +341,9 @@ def _params(particle: ElasticVesicle3D, sigma: float, f: float,
 
 
 def _cold_guess(prob: ProblemE3D, particle: ElasticVesicle3D, sigma: float,
-                f: float) -> np.ndarray:
-    """The rigid state of the free shape at f (k -> inf), its meridian split at the edge."""
+                f: float) -> tuple[np.ndarray, State3D]:
+    """The rigid state of the free shape at f (k -> inf), its meridian split at the edge; and
+    that rigid state (its solves)."""
     num, preg = prob.numerics, prob.particle_region
     rigid = particle.rigid
     st = solve_state3d(rigid, sigma, f, numerics=num)
@@ -353,7 +360,7 @@ def _cold_guess(prob: ProblemE3D, particle: ElasticVesicle3D, sigma: float,
                           psi_p - alpha - (math.pi - alpha) * tau, rcond=None)[0]
     return np.concatenate([[alpha, frac * length, (1.0 - frac) * length], a_c, a_p,
                            [0.0], st.x[1:n + 3], np.maximum(r_c, 1e-6), np.maximum(r_p, 1e-6),
-                           st.x[n + 3:n + 3 + nqo]])
+                           st.x[n + 3:n + 3 + nqo]]), st
 
 
 def _bounds(prob: ProblemE3D) -> tuple[np.ndarray, np.ndarray]:
@@ -389,23 +396,29 @@ def solve_elastic3d(particle: ElasticVesicle3D, sigma: float, f: float, *, modes
     sigma = check_sigma(sigma)
     f = check_wrapping_degree(f)
     numerics = numerics or Numerics3D(modes=check_modes(modes))
-    prob = problem_elastic3d(numerics, bool(contact))
+    t0 = time.perf_counter()
+    prob, build_s = timed_build(problem_elastic3d, _build, numerics, bool(contact))
     lam_g = None
     if x0 is None and guess is not None and guess.numerics == numerics and len(
             guess.x) == prob.n_w:
         x0, lam_g = guess.x, guess.lam_g
-    t0 = time.perf_counter()
+    before: tuple = ()                        # the rigid cold start's solves
     if x0 is None or len(x0) != prob.n_w:
-        x0 = _cold_guess(prob, particle, sigma, f)
+        x0, rigid = _cold_guess(prob, particle, sigma, f)
+        before, build_s = rigid.solves, build_s + rigid.build_s
     st = _solve(prob, particle, sigma, f, np.asarray(x0, dtype=float), lam_g)
+    st.solves = before + st.solves
     if contact is None and st.converged and _enters(st):
         # the membrane entered the free part: solve again with the non-penetration rows
-        st2 = _solve(problem_elastic3d(numerics, True), particle, sigma, f, st.x, None)
+        prob, more = timed_build(problem_elastic3d, _build, numerics, True)
+        st2 = _solve(prob, particle, sigma, f, st.x, None)
         st2.iterations += st.iterations
+        st2.solves, build_s = st.solves + st2.solves, build_s + more
         st = st2
     if st.converged and _enters(st):
         st.converged, st.status = False, "membrane enters the particle"
     st.solve_s = time.perf_counter() - t0
+    st.build_s = build_s
     return st
 
 
@@ -426,35 +439,30 @@ def _solve(prob: ProblemE3D, particle: ElasticVesicle3D, sigma: float, f: float,
     lbx, ubx = _bounds(prob)
     ubg = np.zeros(prob.n_g)
     ubg[prob.n_eq:] = np.inf                  # non-penetration rows (contact variant)
-    args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=np.zeros(prob.n_g), ubg=ubg)
-    if lam_g is not None and len(lam_g) == prob.n_g:
-        args["lam_g0"] = lam_g
-    sol = prob.solver(**args)
-    stats = prob.solver.stats()
-    x = np.array(sol["x"]).ravel()
-    rows = np.array(prob.constraints(x, p)).ravel()
-    residual = float(max(np.abs(rows[:prob.n_eq]).max(), -min(0.0, rows[prob.n_eq:].min(
-        initial=0.0))))
-    pr, pz, r, z, edge = (np.array(a).ravel() for a in prob.shape(x, p))
-    parts = np.array(prob.parts(x, p)).ravel().tolist()
-    parts.append(-particle.stiffness_ratio * particle.free_bending(numerics.modes))
-    lay = _layout(numerics.modes, len(prob.particle_region.tau), len(prob.region.tau))
-    neck = float(min(r.min(), edge[0]))
-    l_o = float(x[lay["l_o"]][0])
-    return ElasticState3D(
-        particle=particle, f=f, sigma=sigma, dE_el=float(sum(parts)),
-        gamma_eq=-0.5 * float(np.array(sol["lam_p"])[0, 0]), psi_edge=float(edge[2]),
-        neck=neck, residual=residual,
-        converged=bool(stats["success"]) and residual < 1e-8,
-        status=str(stats["return_status"]), iterations=int(stats.get("iter_count", 0)),
-        solve_s=0.0, x=x, lam_g=np.array(sol["lam_g"]).ravel(), numerics=numerics, r=r, z=z,
-        edge=(float(edge[0]), float(edge[1])),
-        resolved=neck >= NECK_NODES * prob.edge_spacing * l_o,
-        parts=dict(zip(ELASTIC_PARTS, parts, strict=True)), contact=prob.n_g > prob.n_eq,
-        penetration=0.0,
-        f_contact=f, particle_r=pr, particle_z=pz,
-        contact_nodes=len(prob.particle_region.tau),
-        lengths=(float(x[lay["l_c"]][0]), float(x[lay["l_p"]][0])), height=float(edge[3]))
+
+    def decode(run: IpoptRun) -> ElasticState3D:
+        x = run.x
+        pr, pz, r, z, edge = (np.array(a).ravel() for a in prob.shape(x, p))
+        parts = np.array(prob.parts(x, p)).ravel().tolist()
+        parts.append(-particle.stiffness_ratio * particle.free_bending(numerics.modes))
+        lay = _layout(numerics.modes, len(prob.particle_region.tau), len(prob.region.tau))
+        neck = float(min(r.min(), edge[0]))
+        l_o = float(x[lay["l_o"]][0])
+        return ElasticState3D(
+            particle=particle, f=f, sigma=sigma, dE_el=float(sum(parts)),
+            gamma_eq=-0.5 * run.lam_f, psi_edge=float(edge[2]), neck=neck,
+            residual=run.residual, converged=run.success and run.residual < 1e-8,
+            status=run.status, iterations=run.iterations, solve_s=0.0, x=x,
+            lam_g=run.lam_g, numerics=numerics, r=r, z=z,
+            edge=(float(edge[0]), float(edge[1])),
+            resolved=neck >= NECK_NODES * prob.edge_spacing * l_o,
+            parts=dict(zip(ELASTIC_PARTS, parts, strict=True)), contact=prob.n_g > prob.n_eq,
+            penetration=0.0, f_contact=f, particle_r=pr, particle_z=pz,
+            contact_nodes=len(prob.particle_region.tau),
+            lengths=(float(x[lay["l_c"]][0]), float(x[lay["l_p"]][0])), height=float(edge[3]))
+
+    return run_ipopt(prob.solver, prob.constraints, prob.variant, (x0, lam_g), p,
+                     (lbx, ubx, np.zeros(prob.n_g), ubg), decode)
 
 
 def _enters(st: ElasticState3D) -> bool:
