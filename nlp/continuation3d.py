@@ -3,13 +3,16 @@ continuation in f of :func:`nlp.axisym.solve_state3d` (rigid) and
 :func:`nlp.elastic3d.solve_elastic3d` (elastic) states, the profile table, and the
 adhesion strengths where the phases change (units pi kappa2, gamma_eq = (1/2) d dE_el/df).
 
-Public: :func:`energy_profile3d` (:class:`Profile3D`, ``TABLE_COLUMNS``), :func:`transitions3d`,
-:func:`for_phases`, :func:`landing_branch`.
+Public: :func:`energy_profile3d` (:class:`Profile3D`, ``TABLE_COLUMNS``, its cost
+:class:`nlp.cost.ProfileStats`), :func:`transitions3d`, :func:`for_phases`,
+:func:`landing_branch`, the branches' continuation rules (:class:`SweepRules`,
+``BRANCH_RULES``).
 """
 
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from dataclasses import dataclass
 
@@ -24,6 +27,7 @@ from .axisym import (
     check_sigma,
     particle_meridian,
 )
+from .cost import ProfileStats, Solve
 from .elastic3d import ElasticVesicle3D, enveloped_energy, solve_any3d
 from .lowest import violations
 from .stops import ProfileWarning
@@ -63,6 +67,72 @@ GAMMA_JUMP = 2.0
 GAMMA_JUMP_PER_F = 100.0
 
 
+@dataclass(frozen=True)
+class SweepRules:
+    """How :func:`_sweep` continues a branch: ``strict``: the sine tail (``TAIL_TOL``) ends it
+    besides the neck; ``cover``: the membrane may lie on the particle beyond f
+    (:func:`nlp.axisym.solve_state3d`); ``jump``: the tolerance of :func:`_jumped` (pi kappa2)."""
+
+    strict: bool = True
+    cover: bool = False
+    jump: float = 1e-3
+
+
+#: A free membrane's branch: ended by the neck or the sine tail, never lying beyond f.
+FREE = SweepRules()
+#: A branch lying on the particle beyond f (a fold's landing): its neck over the particle's top
+#: closes towards the node spacing at every resolution, so the sine tail does not end it, and
+#: its energies scatter (``NARROW_NECK_JUMP``).
+LYING = SweepRules(strict=False, cover=True, jump=NARROW_NECK_JUMP)
+
+
+@dataclass(frozen=True)
+class BranchRules:
+    """The rules a kind of branch is continued with: over the grid (``grid``) and from the
+    lowest curve's last state towards f = 1 (``approach``, :func:`_approach_full`)."""
+
+    grid: SweepRules
+    approach: SweepRules
+
+
+#: The rules of each branch of a profile, by name. ``searched`` (the audit's lower states) may
+#: lie beyond f but keeps only resolved states on the grid, and approaches f = 1 as lying.
+BRANCH_RULES = {
+    "axisymmetric": BranchRules(FREE, FREE),
+    "axisymmetric-2": BranchRules(FREE, FREE),
+    "narrow-neck": BranchRules(LYING, LYING),
+    "flattened": BranchRules(LYING, LYING),
+    "searched": BranchRules(SweepRules(cover=True), LYING),
+}
+
+
+class _Solver3D:
+    """Solves the states of one profile (particle, sigma-bar, numerics:
+    :func:`nlp.elastic3d.solve_any3d`), keeping the count of what it did (``stats``)."""
+
+    def __init__(self, particle: Particle3D | ElasticVesicle3D, sigma: float,
+                 numerics: Numerics3D) -> None:
+        self.particle, self.sigma, self.numerics = particle, sigma, numerics
+        self.states = self.failed = 0
+        self.build_s = 0.0
+        self.solves: list[Solve] = []
+
+    def __call__(self, f: float, *, guess: State3D | None = None,
+                 x0: np.ndarray | None = None, cover: bool = False) -> State3D:
+        st = solve_any3d(self.particle, self.sigma, f, numerics=self.numerics, guess=guess,
+                         x0=x0, cover=cover)
+        self.states += 1
+        self.failed += int(not st.converged)
+        self.build_s += st.build_s
+        self.solves.extend(st.solves)
+        return st
+
+    def stats(self, wall_s: float) -> ProfileStats:
+        """What the solves so far cost (``wall_s``: the whole profile's time; no stability
+        tests in 3D)."""
+        return ProfileStats(self.states, self.failed, tuple(self.solves), self.build_s, wall_s)
+
+
 def _jumped(a: State3D, b: State3D, tol: float = 1e-3) -> bool:
     """The solve from a fell onto another solution of the free membrane: the energy change
     disagrees with its slope (trapezoid rule on gamma_eq, dE_el' = 2 gamma_eq) by more than
@@ -94,15 +164,14 @@ def _unresolved_why(st: State3D, strict: bool) -> str | None:
     return None
 
 
-def _sweep(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.ndarray,
-           start: State3D, *, strict: bool = True, cover: bool = False, jump: float = 1e-3,
+def _sweep(solve: _Solver3D, grid: np.ndarray, start: State3D, rules: SweepRules = FREE,
            ) -> tuple[dict[float, State3D], str, State3D | None]:
     """Continue ``start`` over ``grid`` (increasing or decreasing f; grid[0] = start.f), secant
     predictor, step halving on failure or jump. Returns the states by grid f, why the sweep
     ended, and at a fold (the smallest step still jumps) the converged state it jumped to.
-    The sweep ends at the first unresolved state (:func:`_unresolved_why`; ``strict`` adds the
-    sine tail); ``cover`` lets the membrane lie on the particle beyond f (solve_state3d);
-    ``jump`` is the tolerance of :func:`_jumped`."""
+    The sweep ends at the first unresolved state (:func:`_unresolved_why`; ``rules.strict``
+    adds the sine tail); ``rules.cover`` lets the membrane lie on the particle beyond f
+    (solve_state3d); ``rules.jump`` is the tolerance of :func:`_jumped`."""
     out = {float(grid[0]): start}
     hist = [start]
     for f_to in grid[1:]:
@@ -115,8 +184,8 @@ def _sweep(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.nd
             x0 = last.x
             if len(hist) >= 2 and hist[-2].f != last.f and last.contact == hist[-2].contact:
                 x0 = last.x + (last.x - hist[-2].x) * (f_new - last.f) / (last.f - hist[-2].f)
-            st = solve_any3d(particle, sigma, f_new, numerics=numerics, x0=x0, cover=cover)
-            if st.converged and not _jumped(last, st, jump):
+            st = solve(f_new, x0=x0, cover=rules.cover)
+            if st.converged and not _jumped(last, st, rules.jump):
                 hist = (hist + [st])[-2:]
                 if f_new == f_to:
                     break
@@ -128,7 +197,7 @@ def _sweep(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.nd
                 why = ("fold" if landing is not None else "neck unresolved" if st.converged
                        else f"no solution ({st.status})")
                 return out, f"{why} beyond f = {last.f:.5f}", landing
-        why = _unresolved_why(st, strict)
+        why = _unresolved_why(st, rules.strict)
         if why is not None:
             return out, why, None
         out[f_to] = st
@@ -153,14 +222,18 @@ def _row(st: State3D, branch: str, full: bool = False) -> dict:
 @dataclass
 class Profile3D:
     """An axisymmetric energy profile: ``table`` (``TABLE_COLUMNS``), the solved ``states``
-    per branch (by f), ``stops`` (why each branch ended) and ``unresolved`` (violations of the
+    per branch (by f), ``stops`` (why each branch ended), ``unresolved`` (violations of the
     lowest curve's invariant, :mod:`nlp.lowest`, that the local search could not remove; also
-    in the ``stop`` of every branch that is lowest somewhere; empty for a sound profile)."""
+    in the ``stop`` of every branch that is lowest somewhere; empty for a sound profile) and
+    ``stats`` (its cost, :class:`nlp.cost.ProfileStats`, as a planar profile's: every state
+    solved while building it, each Ipopt solve, NLP build and wall seconds; None for a profile
+    not made by :func:`energy_profile3d`)."""
 
     table: pd.DataFrame
     states: dict[str, dict[float, State3D]]
     stops: dict[str, str]
     unresolved: tuple[str, ...] = ()
+    stats: ProfileStats | None = None
 
 
 def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.01,
@@ -185,6 +258,9 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     state at f = 1: dE_el is the whole particle's cap energy (:func:`cap_energy`; the closed
     neck adds nothing), exact, residual 0; its gamma_eq is that of the last resolved state.
 
+    ``Profile3D.stats`` counts every state solved on the way (sweeps, narrow-neck, backward
+    sweep, local search, approach to full wrapping) and its Ipopt solves.
+
     Table: ``TABLE_COLUMNS``, i.e. those of a planar profile table (nlp.tables.COLUMNS, the
     timing ``solve_s``, ``stop``) plus ``geometry`` (``"axisymmetric"``); v is the particle's
     reduced volume (1 for the sphere), k = inf, asymmetry 0, tilt_deg 90 for a prolate
@@ -192,6 +268,7 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     membrane angle at the contact edge of the meridian
     section. Energies in pi kappa2 (use :func:`for_phases` before :mod:`nlp.phases`).
     """
+    t0 = time.perf_counter()
     sigma = check_sigma(sigma)
     if not 0.0 < f_step <= 0.2:
         raise ValueError(f"f_step must be in (0, 0.2], got {f_step!r}")
@@ -202,30 +279,32 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
         raise ValueError("particle: concave at its lower pole (a biconcave shape first touches "
                          "the membrane along a ring); wrapping from the pole is not modelled")
     grid = f_start + f_step * np.arange(int(math.floor((1.0 - 1e-9 - f_start) / f_step)) + 1)
-    branches, stops = _branches(particle, sigma, numerics, grid, both_ways)
-    unresolved = _audit(particle, sigma, numerics, grid, branches, stops)
-    _approach_full(particle, sigma, numerics, branches)
+    solve = _Solver3D(particle, sigma, numerics)
+    branches, stops = _branches(solve, grid, both_ways)
+    unresolved = _audit(solve, grid, branches, stops)
+    _approach_full(solve, branches)
     if unresolved:
         warnings.warn(f"v={particle.reduced_volume:.6g}, sigma={sigma}: lowest curve "
                       f"unresolved: {'; '.join(unresolved)}", ProfileWarning, stacklevel=2)
     return Profile3D(_assemble(particle, sigma, branches, stops, unresolved), branches, stops,
-                     unresolved)
+                     unresolved, solve.stats(time.perf_counter() - t0))
 
 
-def _branches(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.ndarray,
-              both_ways: bool) -> tuple[dict[str, dict[float, State3D]], dict[str, str]]:
+def _branches(solve: _Solver3D, grid: np.ndarray, both_ways: bool,
+              ) -> tuple[dict[str, dict[float, State3D]], dict[str, str]]:
     """The continued branches (forward, narrow-neck or backward) and why each ended."""
-    first = solve_any3d(particle, sigma, float(grid[0]), numerics=numerics)
+    first = solve(float(grid[0]))
     if not first.converged:
         raise RuntimeError(f"no converged axisymmetric state at f = {grid[0]:.4f}")
-    fwd, why, landing = _sweep(particle, sigma, numerics, grid, first)
+    fwd, why, landing = _sweep(solve, grid, first, BRANCH_RULES["axisymmetric"].grid)
     branches, stops = {"axisymmetric": fwd}, {"axisymmetric": why}
     if landing is not None:
         name = landing_branch(landing)
-        branches[name], stops[name] = _narrow_neck(particle, sigma, numerics, grid, landing)
+        branches[name], stops[name] = _narrow_neck(solve, grid, landing,
+                                                   BRANCH_RULES[name].grid)
     elif both_ways and len(fwd) > 1:
         back = np.array(sorted(fwd, reverse=True))
-        bwd, why_b, _ = _sweep(particle, sigma, numerics, back, fwd[max(fwd)])
+        bwd, why_b, _ = _sweep(solve, back, fwd[max(fwd)], BRANCH_RULES["axisymmetric-2"].grid)
         other = {f: st for f, st in bwd.items() if abs(st.dE_el - fwd[f].dE_el) > DISTINCT}
         if other:
             branches["axisymmetric-2"] = other
@@ -242,21 +321,20 @@ def landing_branch(landing: State3D) -> str:
     return "narrow-neck" if landing.neck < NECK_NARROWING * landing.edge[0] else "flattened"
 
 
-def _narrow_neck(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.ndarray,
-                 landing: State3D) -> tuple[dict[float, State3D], str]:
-    """The branch a fold snaps to, both ways from ``landing``, its membrane free to lie on the
-    particle beyond f (``cover``: the lying stretch costs exactly the cap energy, so its
-    neck is solved where the nodes are dense, and dE_el is flat, gamma_eq 0, while it lies
-    beyond f). Not ended by the sine tail: its neck over the particle's top closes towards the
-    node spacing at every resolution, which the stop reports (``TAIL_TOL``)."""
-    st = solve_any3d(particle, sigma, landing.f, numerics=numerics, guess=landing, cover=True)
+def _narrow_neck(solve: _Solver3D, grid: np.ndarray, landing: State3D, rules: SweepRules,
+                 ) -> tuple[dict[float, State3D], str]:
+    """The branch a fold snaps to, both ways from ``landing``, with its ``rules`` (``LYING``:
+    the membrane free to lie on the particle beyond f, ``cover``: the lying stretch costs
+    exactly the cap energy, so its neck is solved where the nodes are dense, and dE_el is
+    flat, gamma_eq 0, while it lies beyond f; not ended by the sine tail: its neck over the
+    particle's top closes towards the node spacing at every resolution, which the stop
+    reports, ``TAIL_TOL``)."""
+    st = solve(landing.f, guess=landing, cover=rules.cover)
     start = st if st.converged and st.dE_el <= landing.dE_el + DISTINCT else landing
     up = np.r_[start.f, grid[grid > start.f]]
     down = np.r_[start.f, grid[grid < start.f][::-1]]
-    s_up, why_up, _ = _sweep(particle, sigma, numerics, up, start, strict=False, cover=True,
-                             jump=NARROW_NECK_JUMP)
-    s_down, why_down, _ = _sweep(particle, sigma, numerics, down, start, strict=False,
-                                 cover=True, jump=NARROW_NECK_JUMP)
+    s_up, why_up, _ = _sweep(solve, up, start, rules)
+    s_down, why_down, _ = _sweep(solve, down, start, rules)
     on_grid = set(map(float, grid))
     states = {f: s for f, s in {**s_down, **s_up}.items() if f in on_grid}
     stop = f"up: {why_up}; down: {why_down}"
@@ -272,18 +350,16 @@ def _narrow_neck(particle: Particle3D, sigma: float, numerics: Numerics3D, grid:
 APPROACH_STEPS = 6
 
 
-def _approach_full(particle: Particle3D, sigma: float, numerics: Numerics3D,
-                   branches: dict[str, dict[float, State3D]]) -> None:
+def _approach_full(solve: _Solver3D, branches: dict[str, dict[float, State3D]]) -> None:
     """Continue the lowest state at the largest f towards f = 1 (the enveloped row the table
     joins to it is no state the NLP solves): ``APPROACH_STEPS`` halvings of the gap, added to
-    its branch while resolved (:func:`_sweep`, with that branch's rules)."""
+    its branch while resolved (:func:`_sweep`, with that branch's ``approach`` rules,
+    ``BRANCH_RULES``)."""
     f_last = max(f for states in branches.values() for f in states)
     at_end = [(name, states[f_last]) for name, states in branches.items() if f_last in states]
     name, last = min(at_end, key=lambda item: item[1].dE_el)
     fs = np.r_[f_last, 1.0 - (1.0 - f_last) / 2.0 ** np.arange(1, APPROACH_STEPS + 1)]
-    lying = name in ("narrow-neck", "flattened", "searched")
-    ahead, _, _ = _sweep(particle, sigma, numerics, fs, last, strict=not lying, cover=lying,
-                         jump=NARROW_NECK_JUMP if lying else 1e-3)
+    ahead, _, _ = _sweep(solve, fs, last, BRANCH_RULES[name].approach)
     branches[name].update({f: st for f, st in ahead.items() if f > f_last})
 
 
@@ -294,8 +370,8 @@ def _rows(branches: dict[str, dict[float, State3D]], stops: dict[str, str]) -> p
     return pd.DataFrame(rows, columns=TABLE_COLUMNS)
 
 
-def _audit(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.ndarray,
-           branches: dict[str, dict[float, State3D]], stops: dict[str, str]) -> tuple[str, ...]:
+def _audit(solve: _Solver3D, grid: np.ndarray, branches: dict[str, dict[float, State3D]],
+           stops: dict[str, str]) -> tuple[str, ...]:
     """Check the lowest curve (:func:`nlp.lowest.violations`, and whether it ends at a fold
     before the grid does: a state cannot end at a fold while it is the lowest); at each
     violation search both grid points locally (:func:`_search_at`), lower states joining
@@ -304,7 +380,7 @@ def _audit(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.nd
     for _ in range(AUDIT_ROUNDS):
         if not found:
             break
-        new = [_search_at(particle, sigma, numerics, grid, branches, stops, f)
+        new = [_search_at(solve, grid, branches, stops, f)
                for _, f_lo, f_hi in found for f in (f_lo, f_hi)]
         if not any(new):
             break
@@ -330,13 +406,12 @@ def _problems(grid: np.ndarray, branches: dict[str, dict[float, State3D]],
     return out
 
 
-def _search_at(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: np.ndarray,
-               branches: dict[str, dict[float, State3D]], stops: dict[str, str],
-               f: float) -> bool:
+def _search_at(solve: _Solver3D, grid: np.ndarray, branches: dict[str, dict[float, State3D]],
+               stops: dict[str, str], f: float) -> bool:
     """Cold solves and warm starts from the states of every branch at f and its neighbouring
     grid points, each with and without ``cover``; the lowest converged, resolved state (neck
     and sine tail) below every known one at f (by ``DISTINCT``) joins branch ``searched`` and
-    is continued upwards while resolved (``cover``; why that ended is the stop of
+    is continued upwards (``BRANCH_RULES["searched"]``; why that ended is the stop of
     ``searched``). True if one did."""
     k = int(np.argmin(np.abs(grid - f)))
     f = float(grid[k])
@@ -344,16 +419,15 @@ def _search_at(particle: Particle3D, sigma: float, numerics: Numerics3D, grid: n
     known = [st for states in branches.values() for g, st in states.items() if g in near]
     best = min((st.dE_el for states in branches.values() for g, st in states.items()
                 if g == f), default=math.inf)
-    covers = (False,) if isinstance(particle, ElasticVesicle3D) else (False, True)
-    tries = [solve_any3d(particle, sigma, f, numerics=numerics, guess=g, cover=c)
-             for g in [None, *known] for c in covers]
+    covers = (False,) if isinstance(solve.particle, ElasticVesicle3D) else (False, True)
+    tries = [solve(f, guess=g, cover=c) for g in [None, *known] for c in covers]
     good = [st for st in tries if st.converged and _unresolved_why(st, True) is None
             and st.dE_el < best - DISTINCT]
     if not good:
         return False
     start = min(good, key=lambda st: st.dE_el)
-    ahead, why, _ = _sweep(particle, sigma, numerics, np.r_[f, grid[grid > f]], start,
-                           cover=True)
+    ahead, why, _ = _sweep(solve, np.r_[f, grid[grid > f]], start,
+                           BRANCH_RULES["searched"].grid)
     mine = branches.setdefault("searched", {})
     for g, st in ahead.items():
         if st.dE_el < min((s.dE_el for b in branches.values() for h, s in b.items() if h == g),

@@ -85,13 +85,14 @@ def test_local_search_recovers_a_missed_state():
     audit finds the real state again at that f (branch ``searched``)."""
     num = ax.Numerics3D(modes=20)
     grid = 0.05 + 0.1 * np.arange(9)
-    branches, stops = c3._branches(SPHERE, 2.0, num, grid, False)
+    solve = c3._Solver3D(SPHERE, 2.0, num)
+    branches, stops = c3._branches(solve, grid, False)
     states = branches["axisymmetric"]
     f = float(grid[4])
     true = states[f]
     states[f] = dataclasses.replace(true, dE_el=true.dE_el + 0.05)
     assert violations(c3._rows(branches, stops))
-    assert c3._audit(SPHERE, 2.0, num, grid, branches, stops) == ()
+    assert c3._audit(solve, grid, branches, stops) == ()
     assert branches["searched"][f].dE_el == pytest.approx(true.dE_el, abs=1e-7)
 
 
