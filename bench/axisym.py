@@ -4,7 +4,8 @@
 
 Prints markdown tables (the ones in docs/axisymmetric.md). References: Deserno, PRE 69,
 031903 (2004) at sigma-bar = 2 (his sigma~ = 1): 6.141983, 7.46410 (= 4 + 2 sqrt 3), 2.738.
-``timing``: one profile to full wrapping per row, one core (the solver built beforehand);
+``timing``: one profile to full wrapping per row, one core (the solver built beforehand; solves
+= the states the profile solved, ``Profile3D.stats.states``);
 ``case``: cases/sphere3d.yaml end to end (``nlp run``, 2 workers, no cache, figures included)
 into a temporary folder. Both print the load average before and after: the machine is shared.
 """
@@ -70,15 +71,8 @@ def _load() -> str:
 
 
 def timing(modes: int = 40) -> None:
-    """Profiles to full wrapping (solver built beforehand), one core: solves counted where
-    nlp.continuation3d calls them, wall and CPU seconds."""
-    calls = {"n": 0}
-    solve = c3.solve_state3d
-
-    def counted(*args, **kwargs):
-        calls["n"] += 1
-        return solve(*args, **kwargs)
-
+    """Profiles to full wrapping (solver built beforehand), one core: the states solved and
+    the wall seconds read from the profile's own ``Profile3D.stats``, CPU seconds."""
     num = ax.Numerics3D(modes=modes)
     t0 = time.perf_counter()
     ax.problem3d(num)
@@ -87,20 +81,15 @@ def timing(modes: int = 40) -> None:
           f"load {_load()}")
     print("| particle | sigma-bar | f_step | solves | wall s | cpu s | ms cpu / solve | rows |")
     print("|---|---|---|---|---|---|---|---|")
-    c3.solve_state3d = counted
-    try:
-        for q, sigma, f_step in [(1.0, 2.0, 0.01), (1.0, 2.0, 0.02), (1.0, 5.0, 0.02),
-                                 (1.0, 20.0, 0.02), (2.0, 2.0, 0.02), (0.5, 5.0, 0.02)]:
-            calls["n"] = 0
-            w0, c0 = time.perf_counter(), time.process_time()
-            prof = c3.energy_profile3d(ax.Particle3D(aspect_ratio=q), sigma, f_step=f_step,
-                                       numerics=num)
-            wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-            print(f"| q = {q:g} | {sigma:g} | {f_step:g} | {calls['n']} | {wall:.2f} | "
-                  f"{cpu:.2f} | {1000 * cpu / max(1, calls['n']):.1f} | {len(prof.table)} |",
-                  flush=True)
-    finally:
-        c3.solve_state3d = solve
+    for q, sigma, f_step in [(1.0, 2.0, 0.01), (1.0, 2.0, 0.02), (1.0, 5.0, 0.02),
+                             (1.0, 20.0, 0.02), (2.0, 2.0, 0.02), (0.5, 5.0, 0.02)]:
+        c0 = time.process_time()
+        prof = c3.energy_profile3d(ax.Particle3D(aspect_ratio=q), sigma, f_step=f_step,
+                                   numerics=num)
+        cpu, stats = time.process_time() - c0, prof.stats
+        print(f"| q = {q:g} | {sigma:g} | {f_step:g} | {stats.states} | {stats.wall_s:.2f} | "
+              f"{cpu:.2f} | {1000 * cpu / max(1, stats.states):.1f} | {len(prof.table)} |",
+              flush=True)
     print(f"load at the end: {_load()}")
 
 
