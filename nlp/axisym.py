@@ -702,8 +702,8 @@ P = TypeVar("P")
 
 
 def timed_build(make: Callable[..., P], cached: Callable, *args: object) -> tuple[P, float]:
-    """``make(*args)`` and the seconds it spent building: its time if the ``lru_cache`` d
-    builder ``cached`` behind it missed (built a new NLP), else 0."""
+    """``make(*args)`` and the seconds it spent building NLPs (s): its time if ``cached``, the
+    ``functools.lru_cache`` builder behind it, missed (built a new NLP), else 0."""
     misses, t0 = cached.cache_info().misses, time.perf_counter()
     out = make(*args)
     return out, (time.perf_counter() - t0 if cached.cache_info().misses > misses else 0.0)
