@@ -103,6 +103,7 @@ BRANCH_RULES = {
     "narrow-neck": BranchRules(LYING, LYING),
     "flattened": BranchRules(LYING, LYING),
     "searched": BranchRules(SweepRules(cover=True), LYING),
+    "seeded": BranchRules(FREE, FREE),
 }
 
 
@@ -238,9 +239,15 @@ class Profile3D:
 
 def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.01,
                      f_step: float = 0.01, modes: int = 40,
-                     numerics: Numerics3D | None = None, both_ways: bool = True) -> Profile3D:
+                     numerics: Numerics3D | None = None, both_ways: bool = True,
+                     seed: State3D | None = None) -> Profile3D:
     """Energy profile dE_el(f) (units pi kappa2) of a rigid particle of revolution at tension
     sigma-bar, from f_start to full wrapping.
+
+    With ``seed`` (a converged state of this particle at a grid f) the profile is instead branch
+    ``seeded``, continued both ways from it (:func:`_seeded`; a particle concave at its pole is
+    then allowed: the seed shows that its states exist there), then audited and approached to
+    f = 1 as below.
 
     Branch ``axisymmetric``: forward from f_start (cold start) on the grid f_start + j f_step,
     until a state is no longer resolved (the neck, ``State3D.resolved``, or the sine tail,
@@ -275,12 +282,14 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     if not 0.0 < f_start < 0.5:
         raise ValueError(f"f_start must be in (0, 0.5), got {f_start!r}")
     numerics = numerics or Numerics3D(modes=check_modes(modes))
-    if particle.general and float(particle_meridian(particle, np.array([0.0]))[3][0]) < 0.0:
+    if seed is None and particle.general and float(
+            particle_meridian(particle, np.array([0.0]))[3][0]) < 0.0:
         raise ValueError("particle: concave at its lower pole (a biconcave shape first touches "
                          "the membrane along a ring); wrapping from the pole is not modelled")
     grid = f_start + f_step * np.arange(int(math.floor((1.0 - 1e-9 - f_start) / f_step)) + 1)
     solve = _Solver3D(particle, sigma, numerics)
-    branches, stops = _branches(solve, grid, both_ways)
+    branches, stops = (_branches(solve, grid, both_ways) if seed is None
+                       else _seeded(solve, grid, seed))
     unresolved = _audit(solve, grid, branches, stops)
     _approach_full(solve, branches)
     if unresolved:
@@ -310,6 +319,22 @@ def _branches(solve: _Solver3D, grid: np.ndarray, both_ways: bool,
             branches["axisymmetric-2"] = other
             stops["axisymmetric-2"] = why_b
     return branches, stops
+
+
+def _seeded(solve: _Solver3D, grid: np.ndarray, seed: State3D,
+            ) -> tuple[dict[str, dict[float, State3D]], dict[str, str]]:
+    """Branch ``seeded``: both ways over the grid from a converged state ``seed`` of this
+    particle (at a grid f; e.g. continued in v from another particle,
+    :func:`nlp.families3d.seed_by_volume`), re-solved first."""
+    st = solve(seed.f, guess=seed)
+    if not (st.converged and _unresolved_why(st, True) is None):
+        raise RuntimeError(f"seed at f = {seed.f:.4f} does not re-solve ({st.status})")
+    up = np.r_[st.f, grid[grid > st.f + 1e-12]]
+    down = np.r_[st.f, grid[grid < st.f - 1e-12][::-1]]
+    rules = BRANCH_RULES["seeded"].grid
+    s_up, why_up, _ = _sweep(solve, up, st, rules)
+    s_down, why_down, _ = _sweep(solve, down, st, rules)
+    return {"seeded": {**s_down, **s_up}}, {"seeded": f"up: {why_up}; down: {why_down}"}
 
 
 def landing_branch(landing: State3D) -> str:

@@ -27,7 +27,16 @@ import numpy as np
 import pandas as pd
 
 from .case import Case, SweepPoint
-from .families3d import LOWEST, SEP, lowest_over_families, reference_shift, wrapped_families
+from .families3d import (
+    LOWEST,
+    SEED_F,
+    SEP,
+    lowest_over_families,
+    reference_shift,
+    seed_by_volume,
+    seeded_families,
+    wrapped_families,
+)
 from .stops import ProfileWarning
 from .tables import SHAPE_COLUMNS
 
@@ -103,19 +112,23 @@ def compute_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.D
     return _finish(case, table, states, identity(point, particle))
 
 
-def _family_profile(case: Case, point: SweepPoint, particle) -> tuple[pd.DataFrame, dict]:
-    """The profile table of one particle (with its unwrapped row at f = 0, whose gamma_eq is
-    the exact onset) and its solved states by branch and f."""
+def _family_profile(case: Case, point: SweepPoint, particle, seed=None,
+                    ) -> tuple[pd.DataFrame, dict]:
+    """The profile table of one particle and its solved states by branch and f. Wrapped from
+    its pole (no ``seed``) the table starts with the unwrapped row at f = 0, whose gamma_eq is
+    the exact onset; from a ``seed`` (:func:`nlp.continuation3d.energy_profile3d`) it has no
+    such row (no state joins it to f = 0)."""
     from .continuation3d import energy_profile3d
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ProfileWarning)    # said in the stop column
         prof = energy_profile3d(particle, point.sigma, f_start=case.wrapping.f_start,
-                                f_step=case.wrapping.f_step, modes=case.numerics.modes)
+                                f_step=case.wrapping.f_step, modes=case.numerics.modes,
+                                seed=seed)
     table = prof.table.copy()
     table["stop"] = table["stop"].fillna("")
     start = table[table["lowest"].astype(bool)].sort_values("f").iloc[:1].copy()
-    if len(start):
+    if len(start) and seed is None:
         start = start.assign(f=0.0, dE_el=0.0, gamma_eq=onset(particle), psi_left=0.0,
                              psi_right=0.0, full_wrap=False, residual=0.0, iterations=0,
                              solve_s=0.0, lowest=True, converged=True)
@@ -125,22 +138,45 @@ def _family_profile(case: Case, point: SweepPoint, particle) -> tuple[pd.DataFra
 
 def _lowest_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The ``family: lowest`` point: the profile of every family of
-    :func:`nlp.families3d.wrapped_families` (rigid: the reference only), on one reference."""
+    :func:`nlp.families3d.wrapped_families` (rigid: the reference only) and of
+    :func:`nlp.families3d.seeded_families` (from a state continued in v), on one reference."""
     v = float(point.v)
     families = wrapped_families(v)
     if not families:
         raise ValueError(f"particle.family: lowest: no free shape of v = {v:g} is convex at "
                          f"its lower pole (every family would first touch along a ring)")
-    shifts = reference_shift(v, point.k, families, case.numerics.modes)
+    seeded = seeded_families(v, point.k)
+    modes = case.numerics.modes
+    shifts = reference_shift(v, point.k, (*families, *seeded), modes, reference=families)
     tables, states = {}, {}
-    for family in shifts:
-        table, found = _family_profile(case, point, particle3d_of(point, family))
-        tables[family] = table
-        states.update({f"{family}{SEP}{b}": s for b, s in found.items()})
-    reference = particle3d_of(point, min(shifts, key=shifts.get))
+    for family in (f for f in families if f in shifts):
+        _add(tables, states, family, _family_profile(case, point, particle3d_of(point, family)))
+    for family in seeded:
+        seed = _seed(case, point, family)
+        if seed is not None:
+            _add(tables, states, family,
+                 _family_profile(case, point, particle3d_of(point, family), seed))
+    reference = particle3d_of(point, min(families, key=lambda f: shifts.get(f, math.inf)))
     ident = {"shape": "vesicle", "family": LOWEST,
              "aspect_ratio": float(reference.aspect_ratio)}
+    shifts = {f: shifts[f] for f in tables}
     return _finish(case, lowest_over_families(tables, shifts), states, ident)
+
+
+def _add(tables: dict, states: dict, family: str, found: tuple[pd.DataFrame, dict]) -> None:
+    tables[family] = found[0]
+    states.update({f"{family}{SEP}{b}": s for b, s in found[1].items()})
+
+
+def _seed(case: Case, point: SweepPoint, family: str):
+    """The seed of a seeded family (:func:`nlp.families3d.seed_by_volume`) at the grid f
+    nearest :data:`nlp.families3d.SEED_F`, or None."""
+    from .axisym import Numerics3D
+
+    w = case.wrapping
+    f = w.f_start + w.f_step * round((SEED_F - w.f_start) / w.f_step)
+    return seed_by_volume(float(point.v), point.k, point.sigma, family, float(f),
+                          Numerics3D(modes=case.numerics.modes))
 
 
 def _finish(case: Case, table: pd.DataFrame, states: dict,

@@ -8,12 +8,15 @@ pi kappa2). :func:`lowest_over_families` puts the profiles of the families on on
 the followed free shape of least bending, and marks the lowest state at every f over all of
 them; that is the profile of ``family: lowest`` (cases/vesicle3d.yaml).
 
-Only families whose free shape is convex at its lower pole are followed
-(:func:`wrapped_families`): a biconcave free shape (the oblate one from v ~ 0.8 down) first
-touches the membrane along a ring, which this model does not wrap.
+Families whose free shape is convex at its lower pole are wrapped from it
+(:func:`wrapped_families`). A biconcave free shape (the oblate one from v ~ 0.88 down) first
+touches the membrane along a ring, which the elastic model does not wrap; its wrapped states
+with a flattened contact face exist all the same and are reached by continuation in v from
+v = 0.95 (:func:`seed_by_volume`, :func:`seeded_families`).
 
 Public: :data:`LOWEST`, :data:`CANDIDATES`, :func:`wrapped_families`,
-:func:`reference_shift`, :func:`lowest_over_families`.
+:func:`reference_shift`, :func:`seeded_families`, :func:`seed_by_volume`,
+:func:`lowest_over_families`.
 """
 
 from __future__ import annotations
@@ -52,19 +55,62 @@ def wrapped_families(v: float) -> tuple[str, ...]:
     return tuple(out)
 
 
-def reference_shift(v: float, k: float, families: tuple[str, ...],
-                    modes: int) -> dict[str, float]:
+def reference_shift(v: float, k: float, families: tuple[str, ...], modes: int,
+                    reference: tuple[str, ...] | None = None) -> dict[str, float]:
     """family -> k (B_free(family) - B_ref) (pi kappa2): what to add to that family's dE_el to
     measure it from the reference, the family of least free bending B_free (units pi kappa1,
-    at ``modes``) among ``families``. Rigid (k = inf): 0 for the reference, which is then the
-    only family (a rigid particle is one frozen shape)."""
+    at ``modes``) among ``reference`` (default ``families``: those wrapped from the pole, whose
+    unwrapped state starts the profile). Rigid (k = inf): 0 for the reference, which is then
+    the only family (a rigid particle is one frozen shape)."""
     from .elastic3d import ElasticVesicle3D
 
-    bending = {fam: ElasticVesicle3D(v, 1.0, fam).free_bending(modes) for fam in families}
-    ref = min(bending, key=bending.get)
+    reference = reference or families
+    bending = {fam: ElasticVesicle3D(v, 1.0, fam).free_bending(modes)
+               for fam in dict.fromkeys((*families, *reference))}
+    ref = min(reference, key=bending.get)
     if not np.isfinite(k):
         return {ref: 0.0}
-    return {fam: k * (b - bending[ref]) for fam, b in bending.items()}
+    return {fam: k * (bending[fam] - bending[ref]) for fam in families}
+
+
+#: Families seeded by continuation in v (:func:`seed_by_volume`) start from this reduced volume,
+#: where every family of :data:`CANDIDATES` is convex at its pole, at this wrapping degree
+#: (their contact face is flattened there, so the states exist where the free shape is
+#: biconcave), in steps of at most SEED_DV.
+SEED_VOLUME = 0.95
+SEED_F = 0.3
+SEED_DV = 0.01
+
+
+def seeded_families(v: float, k: float) -> tuple[str, ...]:
+    """The families of :data:`CANDIDATES` an elastic vesicle of reduced volume v is wrapped in
+    by :func:`seed_by_volume` (biconcave at v, so not wrapped from the pole, and v below
+    :data:`SEED_VOLUME`); none for a rigid particle."""
+    if not np.isfinite(k) or v >= SEED_VOLUME:
+        return ()
+    return tuple(fam for fam in CANDIDATES if fam not in wrapped_families(v))
+
+
+def seed_by_volume(v: float, k: float, sigma: float, family: str, f: float, numerics):
+    """A wrapped state of the elastic vesicle (v, k, ``family``) at wrapping degree f, found by
+    continuation: in f from :data:`SEED_VOLUME`'s free shape (f = 0.05, 0.1, ..., f), then in
+    v down to v in steps of at most :data:`SEED_DV` (warm starts; dE_el of each step from that
+    v's free shape). None if a step does not converge."""
+    from .elastic3d import ElasticVesicle3D, solve_elastic3d
+
+    st = None
+    for g in (*np.arange(0.05, f - 1e-9, 0.05), f):
+        st = solve_elastic3d(ElasticVesicle3D(SEED_VOLUME, k, family), sigma, float(g),
+                             numerics=numerics, guess=st)
+        if not st.converged:
+            return None
+    steps = max(1, int(np.ceil((SEED_VOLUME - v) / SEED_DV - 1e-9)))
+    for u in np.linspace(SEED_VOLUME, v, steps + 1)[1:]:
+        st = solve_elastic3d(ElasticVesicle3D(float(u), k, family), sigma, f,
+                             numerics=numerics, guess=st)
+        if not st.converged:
+            return None
+    return st
 
 
 def lowest_over_families(tables: Mapping[str, pd.DataFrame],

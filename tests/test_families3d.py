@@ -132,3 +132,58 @@ def test_the_lowest_over_families_is_sound(soft):
     join = (e_full - last["dE_el"]) / (2.0 * (1.0 - last["f"]))
     assert float(full["gamma_eq"].iloc[0]) == pytest.approx(join, rel=1e-12)
     assert math.isfinite(join)
+
+
+def test_a_state_seeded_in_v_is_the_state_wrapped_from_the_pole():
+    """v = 0.9, where the oblate free shape is still convex at its pole: the oblate state at
+    f = 0.3 reached by continuation in v from v = 0.95 (seed_by_volume) is the one reached by
+    continuation in f from the pole at v = 0.9 (two independent paths, one state)."""
+    from nlp.axisym import Numerics3D
+    from nlp.elastic3d import ElasticVesicle3D, solve_elastic3d
+    from nlp.families3d import seed_by_volume
+
+    numerics = Numerics3D(modes=16)
+    seeded = seed_by_volume(0.9, 1.0, 1.0, "oblate", 0.3, numerics)
+    st = None
+    for f in (0.05, 0.1, 0.15, 0.2, 0.25, 0.3):
+        st = solve_elastic3d(ElasticVesicle3D(0.9, 1.0, "oblate"), 1.0, f, numerics=numerics,
+                             guess=st)
+    assert seeded is not None and seeded.converged and st.converged
+    assert seeded.dE_el == pytest.approx(st.dE_el, abs=1e-7)
+    assert seeded.gamma_eq == pytest.approx(st.gamma_eq, abs=1e-5)
+
+
+def test_a_biconcave_family_is_seeded_and_lowest_where_it_is_lower():
+    """v = 0.8, k = 1: the oblate free shape is biconcave (not wrapped from its pole), and its
+    wrapped states, seeded in v, are part of the profile; the lowest curve over both families
+    obeys the invariant of nlp.lowest, and every seeded state has dE_el' = 2 gamma_eq (by a
+    central difference of two independent solves)."""
+    from nlp.axisym import Numerics3D
+    from nlp.elastic3d import ElasticVesicle3D, solve_elastic3d
+    from nlp.execute3d import compute_profile3d
+    from nlp.families3d import seeded_families, wrapped_families
+    from nlp.lowest import violations
+
+    assert wrapped_families(0.8) == ("prolate",) and seeded_families(0.8, 1.0) == ("oblate",)
+    assert seeded_families(0.8, math.inf) == ()
+    case = parse_case({**CASE, "particle": {**CASE["particle"], "reduced_volume": [0.8]}})
+    table, _ = compute_profile3d(case, case.sweep()[0])
+    assert violations(table) == []
+    seeded = table[table["branch"] == f"oblate{SEP}seeded"]
+    assert len(seeded) >= 4 and seeded["converged"].all()
+    row = seeded.iloc[len(seeded) // 2]
+    part, h = ElasticVesicle3D(0.8, 1.0, "oblate"), 1e-4
+    numerics = Numerics3D(modes=16)
+    mid = solve_elastic3d(part, 1.0, float(row["f"]), numerics=numerics)
+    if not (mid.converged and abs(mid.gamma_eq - row["gamma_eq"]) < 1e-6):
+        from nlp.families3d import seed_by_volume
+
+        mid = seed_by_volume(0.8, 1.0, 1.0, "oblate", float(row["f"]), numerics)
+    from nlp.families3d import reference_shift
+
+    shift = reference_shift(0.8, 1.0, ("prolate", "oblate"), 16, reference=("prolate",))
+    assert mid.dE_el + shift["oblate"] == pytest.approx(row["dE_el"], abs=1e-7)
+    up, down = (solve_elastic3d(part, 1.0, float(row["f"]) + d, numerics=numerics, guess=mid)
+                for d in (h, -h))
+    assert (up.dE_el - down.dE_el) / (2 * h) == pytest.approx(2 * mid.gamma_eq, rel=1e-4,
+                                                              abs=1e-5)
