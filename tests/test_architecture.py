@@ -167,14 +167,14 @@ def test_one_owner_per_input_rule():
 LAYERS = {
     1: {"fourier", "hessian", "geometry", "free_shape", "particle", "validation", "units",
         "style", "tables", "store", "lowest", "shapes3d", "stops", "numerics"},
-    2: {"state", "axisym", "elastic3d"},
+    2: {"state", "axisym", "elastic3d", "ring3d"},
     3: {"stability", "onset"},
     4: {"continuation", "continuation3d", "families3d"},
     5: {"case", "execute", "execute3d", "design"},
     6: {"pipeline", "cli", "__main__", "__init__"},
 }
 TABLE_SIDE = {"phases", "plots", "figures"}
-SOLVER_SIDE = {"state", "axisym", "elastic3d", "shapes3d", "continuation3d", "families3d",
+SOLVER_SIDE = {"state", "axisym", "elastic3d", "ring3d", "shapes3d", "continuation3d", "families3d",
                "stability",
                "onset", "continuation", "execute", "execute3d",
                "hessian"}
