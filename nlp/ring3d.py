@@ -69,8 +69,12 @@ PARAMS = ("f", "sigma", "r_out", "tail", "z_pole")
 #: The terms of dE_el in RingState3D.parts (units pi kappa2; they sum to dE_el).
 RING_PARTS = ("disc_bending", "disc_tension", "annulus_bending", "annulus_tension",
               "outer_bending", "outer_tension", "far_field")
-#: Smallest fraction of the meridian at the inner edge: at it the ring has closed at the pole.
+#: Smallest fraction of the meridian at the inner edge (its lower bound).
 T_MIN = 1e-4
+#: The ring has closed at the pole when the inner edge is below this fraction of the meridian
+#: (the interior point method leaves t_in within ~1e-4 of its bound where the pull is weak;
+#: on the v = 0.8 oblate branch an open state has t_in < 1e-3 only within ~1e-6 of the closure).
+CLOSED_FRACTION = 1e-3
 #: A membrane node deeper than this (a) inside the particle's section enters it: 10 times the
 #: section polygon's chord error (<= 1.3e-6 at SECTION_POINTS), since a vanishing inner disc
 #: lies within 1e-9 of the particle.
@@ -311,7 +315,8 @@ class RingState3D(State3D):
     ``RING_PARTS``) plus the annulus s_in < s < s_out (arclength from the lower pole, a), the
     inner edge (r, z) and its tangent angle, and the inner disc at its nodes (``disc_r``,
     ``disc_z``, axis to edge) with its height on the axis. ``closed``: the inner edge is at
-    the pole (t_in = T_MIN), i.e. the inner disc has vanished and the state is a cap state."""
+    the pole (t_in < CLOSED_FRACTION), i.e. the inner disc has vanished and the state is a cap
+    state."""
 
     s_in: float = 0.0
     s_out: float = 0.0
@@ -439,7 +444,7 @@ def _solve(prob: RingProblem3D, particle: Particle3D, sigma: float, f: float, x0
         parts=parts, f_contact=f, s_in=t_in * length, s_out=t_out * length,
         inner_edge=(float(edges[0]), float(edges[1])), psi_inner=float(edges[2]),
         disc_r=disc_r, disc_z=disc_z, z_axis=float(edges[6]),
-        closed=inner is None and t_in <= 1.01 * T_MIN, pinned=inner is not None)
+        closed=inner is None and t_in < CLOSED_FRACTION, pinned=inner is not None)
 
 
 def particle_section(particle: Particle3D, points: int = SECTION_POINTS) -> np.ndarray:

@@ -169,13 +169,13 @@ LAYERS = {
         "style", "tables", "store", "lowest", "shapes3d", "stops", "numerics"},
     2: {"state", "axisym", "elastic3d", "ring3d"},
     3: {"stability", "onset"},
-    4: {"continuation", "continuation3d", "families3d"},
+    4: {"continuation", "continuation3d", "families3d", "ring_branch3d"},
     5: {"case", "execute", "execute3d", "design"},
     6: {"pipeline", "cli", "__main__", "__init__"},
 }
 TABLE_SIDE = {"phases", "plots", "figures"}
-SOLVER_SIDE = {"state", "axisym", "elastic3d", "ring3d", "shapes3d", "continuation3d", "families3d",
-               "stability",
+SOLVER_SIDE = {"state", "axisym", "elastic3d", "ring3d", "ring_branch3d", "shapes3d",
+               "continuation3d", "families3d", "stability",
                "onset", "continuation", "execute", "execute3d",
                "hessian"}
 
