@@ -95,6 +95,12 @@ def test_state_satisfies_its_geometry():
     assert st.inner_edge[1] == pytest.approx(z_in + z_shift, abs=1e-9)
     assert st.psi_inner == pytest.approx(psi_in, abs=1e-12)
     assert st.disc_r[0] < 0.02 * r_in
+    # tangent continuity at both edges, seen from the membrane's own nodes
+    _r, _z, psi_out = (float(a[0]) for a in particle_meridian(particle, np.array([t_out]))[:3])
+    assert st.psi_edge == pytest.approx(psi_out, abs=1e-12)
+    last = np.arctan2(st.inner_edge[1] - st.disc_z[-1], st.inner_edge[0] - st.disc_r[-1])
+    first = np.arctan2(st.z[0] - st.edge[1], st.r[0] - st.edge[0])
+    assert last == pytest.approx(psi_in, abs=2e-3) and first == pytest.approx(psi_out, abs=2e-3)
     t = np.linspace(t_in, t_out, 20001)
     r = particle_meridian(particle, t)[0]
     assert np.trapezoid(r, t) * length / 2.0 == pytest.approx(f, rel=1e-7)
@@ -105,6 +111,37 @@ def test_state_satisfies_its_geometry():
         far = np.hypot(pr - edge[0], pz - edge[1]) > 5e-3
         assert not points_in_polygon(np.c_[pr, pz][far], section).any()
     assert not membrane_enters(st)
+
+
+def polyline_terms(r: np.ndarray, z: np.ndarray) -> tuple[float, float]:
+    """int r ds and int (c1 + c2)^2 r ds of a meridian given by points (segment angles, their
+    differences as c1; second order on a smooth grid)."""
+    seg = np.hypot(np.diff(r), np.diff(z))
+    psi = np.arctan2(np.diff(z), np.diff(r))
+    ds = 0.5 * (seg[1:] + seg[:-1])
+    node_psi, node_r = 0.5 * (psi[1:] + psi[:-1]), r[1:-1]
+    mean = np.diff(psi) / ds + np.sin(node_psi) / node_r
+    return float(np.sum(seg * 0.5 * (r[1:] + r[:-1]))), float(np.sum(mean ** 2 * node_r * ds))
+
+
+def test_energy_terms_recomputed_from_the_shapes():
+    """The inner disc's terms from its traced nodes (polyline, axis point to the edge), the
+    annulus' from the particle's meridian (trapezoid rule on 4001 points)."""
+    particle = biconcave()
+    st = solve_ring3d(particle, SIGMA, 0.03, modes=MODES)
+    r_in = st.inner_edge[0]
+    area, bending = polyline_terms(np.r_[0.0, st.disc_r, r_in],
+                                   np.r_[st.z_axis, st.disc_z, st.inner_edge[1]])
+    assert st.parts["disc_tension"] == pytest.approx(SIGMA * (area - r_in ** 2 / 2), rel=2e-3)
+    assert st.parts["disc_bending"] == pytest.approx(bending, rel=1e-2)
+    length = particle.meridian[0]
+    t = np.linspace(st.s_in / length, st.s_out / length, 4001)
+    r, _z, _psi, c1, c2 = particle_meridian(particle, t)
+    annulus_area = np.trapezoid(r, t) * length
+    assert st.parts["annulus_bending"] == pytest.approx(
+        np.trapezoid((c1 + c2) ** 2 * r, t) * length, rel=1e-6)
+    assert st.parts["annulus_tension"] == pytest.approx(
+        SIGMA * (annulus_area - (r[-1] ** 2 - r[0] ** 2) / 2), rel=1e-6)
 
 
 def test_penetration_is_detected():
