@@ -128,6 +128,13 @@ def _annulus(shape, z_pole, t_in, t_out, sigma, nodes: int) -> dict:
             "tension": sigma * (area - (r_out * r_out - r_in * r_in) / 2.0)}
 
 
+def disc_nodes(modes: int) -> int:
+    """Gauss nodes of the inner disc: 2 N + 24 (with N + 24 the disc is aliased at N = 80:
+    dE_el moved by 4e-7 at f = 0.03 on the v = 0.8 oblate; with 2 N + 24, N = 40 and 80 agree
+    to 3e-10)."""
+    return 2 * modes + 24
+
+
 def disc_cubic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """tau^3 - tau and its d/dtau: zero at the axis and the edge, odd about the axis, its second
     derivative nonzero at the edge, where the sine series' vanishes."""
@@ -176,7 +183,7 @@ def problem_ring3d(numerics: Numerics3D) -> RingProblem3D:
 @lru_cache(maxsize=8)
 def _build(numerics: Numerics3D) -> RingProblem3D:
     n = numerics.modes
-    disc, reg = SineRegion(n, numerics.nodes), SineRegion(n, numerics.nodes)
+    disc, reg = SineRegion(n, disc_nodes(n)), SineRegion(n, numerics.nodes)
     lay = _layout(n, len(disc.tau), len(reg.tau))
     w = ca.SX.sym("w", lay["r_o"].stop)
     p = ca.SX.sym("p", len(PARAMS) + SHAPE_MODES3D + 1)
