@@ -23,6 +23,7 @@ from nlp.ring3d import (
     particle_section,
     pole_curvature,
     ring_point,
+    ring_section,
     solve_ring3d,
 )
 
@@ -111,6 +112,10 @@ def test_state_satisfies_its_geometry():
         far = np.hypot(pr - edge[0], pz - edge[1]) > 5e-3
         assert not points_in_polygon(np.c_[pr, pz][far], section).any()
     assert not membrane_enters(st)
+    sec = ring_section(st)
+    assert np.allclose(sec["contact"][0], st.inner_edge, atol=1e-6)
+    assert np.allclose(sec["contact"][-1], st.edge, atol=1e-6)
+    assert np.allclose(sec["disc"][-1], st.inner_edge) and np.allclose(sec["membrane"][0], st.edge)
 
 
 def polyline_terms(r: np.ndarray, z: np.ndarray) -> tuple[float, float]:
