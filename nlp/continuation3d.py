@@ -30,6 +30,7 @@ from .axisym import (
 from .cost import ProfileStats, Solve
 from .elastic3d import ElasticVesicle3D, enveloped_energy, solve_any3d
 from .lowest import violations
+from .ring_branch3d import ring_branch3d
 from .stops import ProfileWarning
 from .tables import COLUMNS, TIMING_COLUMNS
 from .validation import check_modes
@@ -104,6 +105,7 @@ BRANCH_RULES = {
     "flattened": BranchRules(LYING, LYING),
     "searched": BranchRules(SweepRules(cover=True), LYING),
     "seeded": BranchRules(FREE, FREE),
+    "ring": BranchRules(FREE, FREE),
 }
 
 
@@ -244,6 +246,8 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     """Energy profile dE_el(f) (units pi kappa2) of a rigid particle of revolution at tension
     sigma-bar, from f_start to full wrapping.
 
+    A rigid particle concave at its lower pole (a biconcave shape) first touches along a ring:
+    branch ``ring`` (:func:`_ring_then_cap`), then the cap state from where the ring closes.
     With ``seed`` (a converged state of this particle at a grid f) the profile is instead branch
     ``seeded``, continued both ways from it (:func:`_seeded`; a particle concave at its pole is
     then allowed: the seed shows that its states exist there), then audited and approached to
@@ -282,13 +286,16 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     if not 0.0 < f_start < 0.5:
         raise ValueError(f"f_start must be in (0, 0.5), got {f_start!r}")
     numerics = numerics or Numerics3D(modes=check_modes(modes))
-    if seed is None and particle.general and float(
-            particle_meridian(particle, np.array([0.0]))[3][0]) < 0.0:
-        raise ValueError("particle: concave at its lower pole (a biconcave shape first touches "
-                         "the membrane along a ring); wrapping from the pole is not modelled")
+    ring = seed is None and particle.general and float(
+        particle_meridian(particle, np.array([0.0]))[3][0]) < 0.0
+    if ring and isinstance(particle, ElasticVesicle3D):
+        raise ValueError("particle: an elastic vesicle concave at its lower pole first touches "
+                         "the membrane along a ring, which is modelled for rigid particles "
+                         "only (family: lowest seeds its wrapped states instead)")
     grid = f_start + f_step * np.arange(int(math.floor((1.0 - 1e-9 - f_start) / f_step)) + 1)
     solve = _Solver3D(particle, sigma, numerics)
-    branches, stops = (_branches(solve, grid, both_ways) if seed is None
+    branches, stops = (_ring_then_cap(solve, grid) if ring
+                       else _branches(solve, grid, both_ways) if seed is None
                        else _seeded(solve, grid, seed))
     unresolved = _audit(solve, grid, branches, stops)
     _approach_full(solve, branches)
@@ -335,6 +342,25 @@ def _seeded(solve: _Solver3D, grid: np.ndarray, seed: State3D,
     s_up, why_up, _ = _sweep(solve, up, st, rules)
     s_down, why_down, _ = _sweep(solve, down, st, rules)
     return {"seeded": {**s_down, **s_up}}, {"seeded": f"up: {why_up}; down: {why_down}"}
+
+
+def _ring_then_cap(solve: _Solver3D, grid: np.ndarray,
+                   ) -> tuple[dict[str, dict[float, State3D]], dict[str, str]]:
+    """A rigid particle concave at its lower pole: branch ``ring`` (the ring contact from the
+    first touch at the meridian's lowest point until the ring closes at the pole,
+    :func:`nlp.ring_branch3d.ring_branch3d`), then branch ``axisymmetric``, the cap state
+    continued both ways over the grid from the closure (below it the cap state enters the
+    particle and is refused)."""
+    ring = ring_branch3d(solve.particle, solve.sigma, numerics=solve.numerics)
+    if ring.cap_state is None:
+        raise RuntimeError(f"ring contact does not close at the pole: {ring.stop.text()}")
+    above = grid[grid > ring.f_close]
+    st = solve(float(above[0]), guess=ring.cap_state)
+    if not st.converged:
+        raise RuntimeError(f"no cap state at f = {above[0]:.4f} after the ring closed")
+    branches, stops = _seeded(solve, grid, st)
+    return ({"ring": {s.f: s for s in ring.states}, "axisymmetric": branches["seeded"]},
+            {"ring": ring.stop.text(), "axisymmetric": stops["seeded"]})
 
 
 def landing_branch(landing: State3D) -> str:

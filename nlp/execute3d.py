@@ -78,9 +78,16 @@ def identity(point: SweepPoint, particle) -> dict[str, object]:
 def onset(particle) -> float:
     """gamma-bar at which wrapping from the lower pole starts: 4 (a c)^2, c the curvature at
     the pole (q / b for the spheroid (b, b, q b); the meridian's dpsi/ds there otherwise), times
-    k / (k + 1) for an elastic vesicle (:func:`nlp.elastic3d.onset_elastic3d`)."""
+    k / (k + 1) for an elastic vesicle (:func:`nlp.elastic3d.onset_elastic3d`); a rigid particle
+    concave at its pole first touches along a ring: (c1 + c2)^2 there
+    (:func:`nlp.ring3d.onset_ring3d`)."""
+    from .axisym import Particle3D, particle_meridian
     from .elastic3d import onset_elastic3d
+    from .ring3d import onset_ring3d
 
+    if isinstance(particle, Particle3D) and particle.general and float(
+            particle_meridian(particle, np.array([0.0]))[3][0]) < 0.0:
+        return onset_ring3d(particle)
     return onset_elastic3d(particle)
 
 

@@ -41,7 +41,9 @@ class Violation:
     """A step of the lowest curve that no continuous minimum can make.
 
     kind: ``"drop"`` (falls below the lowest bound), ``"rise"`` (above the highest bound) or
-    ``"gap"`` (grid points without any converged state). f_lo, f_hi: the two grid points.
+    ``"gap"`` (a step of the lowest curve wider than 1.5 times its median step and the f
+    spacing of the curves it joins: grid points without any converged state). f_lo, f_hi:
+    the two grid points.
     excess: how far the step lies outside its bounds (kappa2/a; negative for a drop).
     """
 
@@ -105,12 +107,13 @@ def violations(group: pd.DataFrame, *, tol: float = STEP_TOL,
     slope = slope[~slope.index.duplicated()]
     f = low["f"].to_numpy(float)
     step = float(np.median(np.diff(f)))
+    spacing = _spacings(rows, step)
     scale = slope_factor(group)
     out = []
     for i in range(len(low) - 1):
         a, b = low.iloc[i], low.iloc[i + 1]
         df = b["f"] - a["f"]
-        if df > 1.5 * step:
+        if df > 1.5 * max(step, spacing[a["curve"]], spacing[b["curve"]]):
             out.append(Violation("gap", float(a["f"]), float(b["f"]), math.nan))
             continue
         de = b["dE_el"] - a["dE_el"]
@@ -122,6 +125,18 @@ def violations(group: pd.DataFrame, *, tol: float = STEP_TOL,
             out.append(Violation("drop", float(a["f"]), float(b["f"]), float(de - lo)))
         elif de > hi + slack:
             out.append(Violation("rise", float(a["f"]), float(b["f"]), float(de - hi)))
+    return out
+
+
+def _spacings(rows: pd.DataFrame, default: float) -> dict[str, float]:
+    """curve -> its median f spacing (``default`` for a curve of fewer than three rows): a
+    gap is a step of the lowest curve wider than both the lowest curve's median step and the
+    spacing of the curves it joins (so that a dense curve, the ring branch of a biconcave
+    particle, does not make the grid's steps look like gaps)."""
+    out = {}
+    for curve, g in rows.groupby("curve"):
+        fs = np.unique(g["f"].to_numpy(float))
+        out[curve] = float(np.median(np.diff(fs))) if len(fs) >= 3 else default
     return out
 
 

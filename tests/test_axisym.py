@@ -431,8 +431,12 @@ def test_rigid_vesicle_is_its_free_shape():
     assert rv.reduced_volume == 0.8 and rv.aspect_ratio > 1
     assert cap_energy(rv, 0.0, 1.0) == pytest.approx(
         vesicle_free_shape(0.8, "prolate").bending, rel=1e-7)
+    # a rigid biconcave particle is wrapped from a ring (tests/test_ring_branch3d.py); an
+    # elastic one only from a seed (nlp.families3d)
+    from nlp.elastic3d import ElasticVesicle3D
+
     with pytest.raises(ValueError, match="concave at its lower pole"):
-        energy_profile3d(Particle3D.rigid_vesicle(0.8, "oblate"), 1.0)
+        energy_profile3d(ElasticVesicle3D(0.8, 1.0, "oblate"), 1.0)
 
 
 @pytest.mark.slow

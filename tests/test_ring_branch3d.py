@@ -74,3 +74,28 @@ def test_closure_estimate_recovers_a_linear_law():
 
     states = [Fake(f) for f in (0.04, 0.045, 0.048, 0.049)]
     assert closure_estimate(states) == pytest.approx(0.05, abs=1e-12)
+
+
+def test_profile_of_a_biconcave_particle_is_the_ring_then_the_cap():
+    """energy_profile3d of the rigid biconcave oblate (formerly refused): branch ``ring`` up to
+    the closure, then the cap state ``axisymmetric`` over the grid; the table's f = 0 row has
+    the ring's closed-form onset; the lowest curve obeys nlp.lowest's invariant across the
+    join; the case pipeline accepts the particle."""
+    from nlp.case import parse_case
+    from nlp.execute3d import compute_profile3d
+    from nlp.lowest import violations
+
+    case = parse_case({"name": "t", "geometry": "axisymmetric",
+                       "particle": {"reduced_volume": [0.8], "stiffness_ratio": ["rigid"],
+                                    "family": "oblate"},
+                       "membrane": {"tension": [SIGMA]}, "adhesion": [4],
+                       "wrapping": {"f_step": 0.05}, "numerics": {"modes": MODES}})
+    table, _ = compute_profile3d(case, case.sweep()[0])
+    ring, cap = (table[table["branch"] == b] for b in ("ring", "axisymmetric"))
+    assert len(ring) >= 5 and len(cap) >= 5
+    f_close = branch().f_close
+    assert ring["f"].max() < f_close < cap.loc[~cap["full_wrap"], "f"].min()
+    start = table[table["f"] == 0.0]
+    assert float(start["gamma_eq"].iloc[0]) == pytest.approx(onset_ring3d(biconcave()))
+    assert violations(table) == []
+    assert table.loc[~table["full_wrap"], "lowest"].all()      # one state at every f
