@@ -46,7 +46,8 @@ import numpy as np
 
 from nlp.axisym import Numerics3D, Particle3D, State3D
 from nlp.continuation3d import TAIL_TOL, Profile3D, energy_profile3d, spectral_tail
-from nlp.elastic3d import ElasticVesicle3D, solve_any3d
+from nlp.elastic3d import ElasticVesicle3D, section, solve_any3d
+from nlp.geometry import self_intersects
 
 #: A start lands on a state lower than the profile's lowest by more than this (pi kappa2):
 #: the profile missed it. The profile itself tells states apart at 1e-6 (DISTINCT).
@@ -337,6 +338,15 @@ def shape_aspect(st: State3D) -> float:
     return float(st.height / (2.0 * np.max(r)))
 
 
+def crosses(st: State3D) -> bool:
+    """True if an elastic state's deformed particle section (meridian and mirror image)
+    crosses itself: a crumpled particle, which the profile does not test (rigid: False)."""
+    if not isinstance(st.particle, ElasticVesicle3D):
+        return False
+    xy = section(st)["particle"]
+    return self_intersects(np.vstack([xy, (xy * [-1.0, 1.0])[-2::-1]]))
+
+
 def continue_in_v(k: float, sigma: float, start: State3D, vs: Sequence[float],
                   family: str, numerics: Numerics3D) -> list[State3D]:
     """Continue an elastic state at its f in the reduced volume (each solve from the last
@@ -362,7 +372,8 @@ def continue_in_v(k: float, sigma: float, start: State3D, vs: Sequence[float],
 
 ELASTIC_HEADER = ("| v | k | sigma | f | profile | profile lowest whole (aspect) | lowest "
                   "prolate-like found | lowest oblate-like found | same-shape gap | distinct "
-                  "whole (aspect) | same shape | any shape |\n"
+                  "whole (aspect; crosses: the particle's section crosses itself) | same shape "
+                  "| any shape |\n"
                   "|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
@@ -399,7 +410,8 @@ def elastic_row(particle: ElasticVesicle3D, sigma: float, a: Audit,
         out[name + "_seed"] = s.seed if s else ""
     own = out["prolate_like" if out["profile_aspect"] > 1.0 else "oblate_like"]
     out["same_gap"] = own - out["profile"]
-    out["distinct"] = [(whole_energy(d.state), shape_aspect(d.state)) for d in a.distinct()]
+    out["distinct"] = [(whole_energy(d.state), shape_aspect(d.state), crosses(d.state))
+                       for d in a.distinct()]
     out["missed_same"] = bool(out["same_gap"] < -MISSED or (math.isnan(out["profile"])
                                                             and not math.isnan(own)))
     out["missed_any"] = a.missed
@@ -411,7 +423,8 @@ def print_elastic(particle: ElasticVesicle3D, sigma: float, audits: Sequence[Aud
     """Markdown rows of an elastic audit (:func:`elastic_row`)."""
     for a in audits:
         r = elastic_row(particle, sigma, a, profile)
-        text = "; ".join(f"{e:.5f} ({q:.2f})" for e, q in r["distinct"][:5])
+        text = "; ".join(f"{e:.5f} ({q:.2f}{', crosses' if x else ''})"
+                         for e, q, x in r["distinct"][:5])
         print(f"| {r['v']:g} | {r['k']:g} | {sigma:g} | {a.f:.4f} | {r['family']} | "
               f"{r['profile']:.6f} ({r['profile_aspect']:.2f}) | {r['prolate_like']:.6f} | "
               f"{r['oblate_like']:.6f} | {r['same_gap']:+.1e} | {text} | "
@@ -490,45 +503,98 @@ def _elastic(args) -> None:
               flush=True)
 
 
+def continue_in_f(particle, sigma: float, seeds: dict[float, State3D], grid: np.ndarray,
+                  numerics: Numerics3D) -> dict[float, State3D]:
+    """An oblate-like branch on ``grid``: from each seed state, steps up and down the grid
+    (warm starts), each direction ended by the first start that fails :func:`rejects` or is no
+    longer oblate-like (aspect >= 1); the lowest state at each f."""
+    out: dict[float, State3D] = {}
+    for f0, seed in sorted(seeds.items()):
+        for side in (grid[grid > f0 + 1e-9], grid[grid < f0 - 1e-9][::-1]):
+            prev = seed
+            for g in side:
+                st = solve_any3d(particle, sigma, float(g), numerics=numerics, guess=prev)
+                if rejects(st) is not None or shape_aspect(st) >= 1.0:
+                    break
+                prev = st
+                if float(g) not in out or st.dE_el < out[float(g)].dE_el:
+                    out[float(g)] = st
+        if f0 not in out or seed.dE_el < out[f0].dE_el:
+            out[f0] = seed
+    return out
+
+
+def _cross_rows(k: float, v: float, sigma: float, prof_o: Profile3D, prof_p: Profile3D,
+                grid: np.ndarray, num: Numerics3D) -> dict[float, State3D]:
+    """Table rows of :func:`_cross` at f = 0.1 ... 0.9; returns the accepted oblate-like
+    states reached at v (by f)."""
+    vs = [float(x) for x in np.round(np.arange(0.925, v - 1e-9, -0.025), 6)]
+    if vs[-1] != v:
+        vs.append(v)
+    found = {}
+    for f in np.round(np.arange(0.1, 0.95, 0.1), 6):
+        g = float(grid[np.argmin(np.abs(grid - f))])
+        start, low = lowest_state(prof_o, g), lowest_state(prof_p, g)
+        chain = continue_in_v(k, sigma, start, vs, "oblate", num) if start else []
+        st = chain[-1] if chain and chain[-1].particle.reduced_volume == v else None
+        again = (solve_any3d(ElasticVesicle3D(v, k, "prolate"), sigma, g, numerics=num,
+                             x0=st.x) if st else None)
+        w_low = whole_energy(low) if low else math.nan
+        w_st = whole_energy(st) if st else math.nan
+        text = (f"{whole_energy(again):.6f} ({shape_aspect(again):.2f})"
+                if again and again.converged else "-")
+        why = (rejects(st) or "yes") if st else (
+            f"continuation stopped at v = {chain[-1].particle.reduced_volume:g}"
+            if chain else "no start")
+        if st is not None and rejects(st) is None and shape_aspect(st) < 1.0:
+            found[g] = st
+        print(f"| {v:g} | {k:g} | {sigma:g} | {g:.4f} | {w_low:.6f} "
+              f"({shape_aspect(low) if low else math.nan:.2f}) | {w_st:.6f} "
+              f"({shape_aspect(st) if st else math.nan:.2f}) | {w_st - w_low:+.4f} | "
+              f"{text} | {why} |", flush=True)
+    return found
+
+
 def _cross(args) -> None:
     """Oblate-like states at v = --v: the lowest states of the v = 0.95 oblate profile at
     f = 0.1 ... 0.9, continued in v (family oblate) down to --v, against the prolate profile
     at --v, in whole energies; each also solved again with the prolate label (the same NLP up
-    to the constant k (B_oblate - B_prolate) and R_out)."""
+    to the constant k (B_oblate - B_prolate) and R_out). Then the oblate-like branch they give
+    on the whole grid (:func:`continue_in_f`) against the prolate profile, and the multi-start
+    audit of that branch (the prolate profile's states as foreign starts)."""
     sigma = args.sigma[0] if args.sigma else 1.0
     num = Numerics3D(modes=args.modes)
-    vs = [float(v) for v in np.round(np.arange(0.925, args.v - 1e-9, -0.025), 6)]
-    if vs[-1] != args.v:
-        vs.append(args.v)
-    print("| v | k | sigma | f | prolate profile lowest whole (aspect) | oblate-like whole "
-          "(aspect) | oblate-like - prolate | prolate label, same start: whole (aspect) | "
-          "accepted |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    head = ("| v | k | sigma | f | prolate profile lowest whole (aspect) | oblate-like whole "
+            "(aspect) | oblate-like - prolate | prolate label, same start: whole (aspect) | "
+            "accepted |\n|---|---|---|---|---|---|---|---|---|")
+    print(head)
+    branches = {}
     for k in args.k:
         prof_o = energy_profile3d(ElasticVesicle3D(0.95, k, "oblate"), sigma,
                                   f_start=args.f_start, f_step=args.f_step, numerics=num)
         prof_p = energy_profile3d(ElasticVesicle3D(args.v, k, "prolate"), sigma,
                                   f_start=args.f_start, f_step=args.f_step, numerics=num)
-        for f in np.round(np.arange(0.1, 0.95, 0.1), 6):
-            grid = grid_of(prof_p, args.f_start, args.f_step)
-            g = float(grid[np.argmin(np.abs(grid - f))])
-            start, low = lowest_state(prof_o, g), lowest_state(prof_p, g)
-            chain = continue_in_v(k, sigma, start, vs, "oblate", num) if start else []
-            reached = chain and chain[-1].particle.reduced_volume == args.v
-            st = chain[-1] if reached else None
-            again = (solve_any3d(ElasticVesicle3D(args.v, k, "prolate"), sigma, g,
-                                 numerics=num, x0=st.x) if st else None)
+        grid = grid_of(prof_p, args.f_start, args.f_step)
+        found = _cross_rows(k, args.v, sigma, prof_o, prof_p, grid, num)
+        obl = ElasticVesicle3D(args.v, k, "oblate")
+        branches[k] = (obl, continue_in_f(obl, sigma, found, grid, num), prof_p, grid)
+    print("\n| v | k | sigma | f | prolate profile lowest whole | oblate-like branch whole "
+          "(aspect) | difference | oblate-like gamma_eq |\n|---|---|---|---|---|---|---|---|")
+    for k, (_, states, prof_p, grid) in branches.items():
+        for g in grid:
+            low, st = lowest_state(prof_p, float(g)), states.get(float(g))
             w_low = whole_energy(low) if low else math.nan
             w_st = whole_energy(st) if st else math.nan
-            text = (f"{whole_energy(again):.6f} ({shape_aspect(again):.2f})"
-                    if again and again.converged else "-")
-            why = (rejects(st) or "yes") if st else (
-                f"continuation stopped at v = {chain[-1].particle.reduced_volume:g}"
-                if chain else "no start")
-            print(f"| {args.v:g} | {k:g} | {sigma:g} | {g:.4f} | {w_low:.6f} "
-                  f"({shape_aspect(low) if low else math.nan:.2f}) | {w_st:.6f} "
+            print(f"| {args.v:g} | {k:g} | {sigma:g} | {g:.4f} | {w_low:.6f} | {w_st:.6f} "
                   f"({shape_aspect(st) if st else math.nan:.2f}) | {w_st - w_low:+.4f} | "
-                  f"{text} | {why} |", flush=True)
+                  f"{st.gamma_eq if st else math.nan:.4f} |", flush=True)
+    print("\n" + ELASTIC_HEADER)
+    for obl, states, prof_p, _ in branches.values():
+        branch = Profile3D(None, {"oblate-like": states}, {})
+        fs = sorted(states)[::args.every]
+        audits = audit(obl, sigma, fs, profile=branch, numerics=num, width=args.f_step,
+                       foreign=[prof_p])
+        print_elastic(obl, sigma, audits, branch)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -16,7 +16,7 @@ import pytest
 
 from nlp.axisym import Numerics3D, Particle3D
 from nlp.continuation3d import energy_profile3d
-from nlp.elastic3d import ElasticVesicle3D
+from nlp.elastic3d import ElasticVesicle3D, solve_any3d
 
 _SPEC = importlib.util.spec_from_file_location(
     "multistart3d", Path(__file__).resolve().parents[1] / "bench" / "multistart3d.py")
@@ -101,3 +101,34 @@ def test_prolate_vesicle_audit_finds_the_oblate_family_state():
     assert ms.shape_aspect(a.best.state) < 1.0
     prolate_like = [s for s in a.accepted if ms.shape_aspect(s.state) > 1.0]
     assert min(s.state.dE_el for s in prolate_like) == pytest.approx(a.profile_low, abs=1e-7)
+
+
+@pytest.mark.slow
+def test_an_oblate_like_state_lies_below_the_prolate_profile_at_v_08():
+    """v = 0.8, k = 1, sigma-bar = 1, f = 0.3: the oblate free shape is biconcave there (the
+    profile refuses it), but the wrapped v = 0.95 oblate state continued in v reaches v = 0.8
+    as a disc with its contact face flattened (aspect < 1, section not crossing itself). It is
+    accepted (residual, neck, sine tail), dE_el' = 2 gamma_eq holds (central difference), its
+    whole energy is the same under the prolate label (same NLP), and it lies more than 2
+    below the prolate profile's lowest state."""
+    k, sigma, f = 1.0, 1.0, 0.3
+    start = None
+    obl95 = ElasticVesicle3D(0.95, k, "oblate")
+    for g in (0.05, 0.1, 0.15, 0.2, 0.25, 0.3):
+        start = solve_any3d(obl95, sigma, g, numerics=NUM, guess=start)
+        assert start.converged
+    chain = ms.continue_in_v(k, sigma, start, [0.925, 0.9, 0.875, 0.85, 0.825, 0.8], "oblate",
+                             NUM)
+    st = chain[-1]
+    assert st.particle.reduced_volume == 0.8 and ms.rejects(st) is None
+    assert ms.shape_aspect(st) < 0.5 and not ms.crosses(st)
+    h = 1e-3
+    lo, hi = (solve_any3d(st.particle, sigma, f + d, numerics=NUM, guess=st) for d in (-h, h))
+    assert (hi.dE_el - lo.dE_el) / (4 * h) == pytest.approx(st.gamma_eq, rel=1e-5)
+    pro = ElasticVesicle3D(0.8, k, "prolate")
+    same = solve_any3d(pro, sigma, f, numerics=NUM, x0=st.x)
+    assert ms.whole_energy(same) == pytest.approx(ms.whole_energy(st), abs=1e-5)
+    prof = _profile(pro, sigma, f_start=0.05)
+    low = ms.lowest_state(prof, f)
+    assert ms.shape_aspect(low) > 1.5
+    assert ms.whole_energy(st) < ms.whole_energy(low) - 2.0
