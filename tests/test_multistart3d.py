@@ -132,3 +132,32 @@ def test_an_oblate_like_state_lies_below_the_prolate_profile_at_v_08():
     low = ms.lowest_state(prof, f)
     assert ms.shape_aspect(low) > 1.5
     assert ms.whole_energy(st) < ms.whole_energy(low) - 2.0
+
+
+@pytest.mark.slow
+def test_the_lowest_over_families_profile_has_the_oblate_like_state_at_v_08():
+    """The ``family: lowest`` profile (nlp.families3d: the oblate family seeded in v) is not
+    beaten by this audit's own continuation in v (other steps, other code) at v = 0.8, k = 1,
+    sigma-bar = 1, f = 0.3: its lowest whole energy k B_prolate + dE_el is the oblate-like
+    state's, to 1e-5, and no state of the audit at f = 0.3 lies below it."""
+    from nlp.case import parse_case
+    from nlp.execute3d import compute_profile3d
+
+    k, sigma, f = 1.0, 1.0, 0.3
+    case = parse_case({"name": "t", "geometry": "axisymmetric",
+                       "particle": {"reduced_volume": [0.8], "stiffness_ratio": [k]},
+                       "membrane": {"tension": [sigma]}, "adhesion": [4],
+                       "wrapping": {"f_step": STEP, "f_start": 0.05},
+                       "numerics": {"modes": NUM.modes}})
+    table, _ = compute_profile3d(case, case.sweep()[0])
+    at = table[(table["f"] - f).abs() < 1e-9]
+    whole_low = float(at["dE_el"].min()) + k * ElasticVesicle3D(0.8, k, "prolate").free_bending(
+        NUM.modes)
+    start = None
+    obl95 = ElasticVesicle3D(0.95, k, "oblate")
+    for g in (0.05, 0.1, 0.15, 0.2, 0.25, 0.3):
+        start = solve_any3d(obl95, sigma, g, numerics=NUM, guess=start)
+    chain = ms.continue_in_v(k, sigma, start, [0.925, 0.9, 0.875, 0.85, 0.825, 0.8], "oblate",
+                             NUM)
+    assert ms.whole_energy(chain[-1]) == pytest.approx(whole_low, abs=1e-5)
+    assert str(at.loc[at["dE_el"].idxmin(), "branch"]).startswith("oblate")
