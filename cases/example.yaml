@@ -25,8 +25,10 @@ particle:
 #                                 # free shape frozen); family prolate | oblate (wrapped from that
 #                                 # free shape) or lowest (the default: every family convex at
 #                                 # its pole, one energy reference, the lowest state over them
-#                                 # at each f; oblate shapes biconcave at the pole, v <~ 0.88,
-#                                 # are refused)
+#                                 # at each f, a family biconcave at v (the oblate, v <~ 0.88)
+#                                 # seeded by continuation in v from 0.95). A rigid biconcave
+#                                 # shape (family: oblate, rigid) is wrapped from a ring; an
+#                                 # elastic one only with family: lowest
 # Every particle has area 4 pi a^2 (a = sqrt(A / 4 pi), also units.radius_nm); energies are in
 # pi kappa2. Not implemented (refused with one line): sigma-bar = 0, elastic spheroids,
 # numerics.outer, numerics.ipopt, wrapping.branches. Default
