@@ -26,6 +26,8 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
+from .lowest import violations
+
 #: The ``family`` of a vesicle sweep point that is the lowest over :func:`wrapped_families`.
 LOWEST = "lowest"
 #: The free-shape families a ``family: lowest`` point may be wrapped from (the stomatocyte
@@ -127,9 +129,10 @@ def lowest_over_families(tables: Mapping[str, pd.DataFrame],
         family (``prolate:axisymmetric``), ``lowest`` re-marked over all families: a row is
         lowest where no other family's lowest curve (interpolated in f where it has no row)
         lies below it (within :data:`SAME`, a tie, the family of the smaller shift wins).
-        Of the enveloped rows only the lowest is kept, with gamma_eq the slope of the
-        straight join from the lowest state at the largest f below 1 (dE_el' = 2 gamma_eq),
-        and on that state's branch.
+        Of the enveloped rows only that of the family of the lowest state at the largest f
+        below 1 is kept, with gamma_eq the slope of the straight join from that state
+        (dE_el' = 2 gamma_eq), and on its branch. Violations of the combined lowest curve
+        (nlp.lowest) are appended to the stops (:func:`_report`).
     """
     parts = {}
     for fam, table in tables.items():
@@ -144,7 +147,7 @@ def lowest_over_families(tables: Mapping[str, pd.DataFrame],
         t["lowest"] = _below_others(t, {o: curves[o] for o in order[:i]}, first=False)
         t["lowest"] &= _below_others(t, {o: curves[o] for o in order[i + 1:]}, first=True)
     rows = pd.concat(list(parts.values()), ignore_index=True)
-    return _one_enveloped_row(rows)
+    return _report(_one_enveloped_row(rows))
 
 
 def _curve(t: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -171,14 +174,31 @@ def _below_others(t: pd.DataFrame, others: Mapping[str, tuple[np.ndarray, np.nda
 
 
 def _one_enveloped_row(rows: pd.DataFrame) -> pd.DataFrame:
-    """``rows`` with only the lowest full_wrap row, joined to the last lowest state."""
+    """``rows`` with one full_wrap row, that of the family of the lowest state at the largest
+    f below 1 (the neck that closes is that state's), joined to it."""
     full = rows["full_wrap"].astype(bool)
-    best = rows.loc[full, "dE_el"].idxmin()
-    rows = rows[~full | (rows.index == best)].copy()
-    low = rows[rows["lowest"].astype(bool) & ~rows["full_wrap"].astype(bool)]
+    low = rows[rows["lowest"].astype(bool) & ~full]
     last = low.loc[low["f"].idxmax()]
+    family = str(last["branch"]).split(SEP)[0]
+    mine = full & rows["branch"].astype(str).str.startswith(family + SEP)
+    best = rows.loc[mine if mine.any() else full, "dE_el"].idxmin()
+    rows = rows[~full | (rows.index == best)].copy()
     e_full = float(rows.loc[best, "dE_el"])
     rows.loc[best, "gamma_eq"] = (e_full - float(last["dE_el"])) / (2.0 * (1.0 - last["f"]))
     rows.loc[best, "branch"] = last["branch"]
     rows.loc[best, "stop"] = last["stop"]
     return rows.sort_values(["f", "branch"], kind="stable").reset_index(drop=True)
+
+
+def _report(rows: pd.DataFrame) -> pd.DataFrame:
+    """``rows`` with the violations of the combined lowest curve (:func:`nlp.lowest.violations`:
+    e.g. a family's lowest branch that ends, unresolved, below the other's) appended to the
+    stop of every branch that is lowest somewhere, as each family's profile does for its own."""
+    found = violations(rows)
+    if not found:
+        return rows
+    note = "; unresolved: " + "; ".join(v.describe() for v in found)
+    low = rows["branch"].isin(set(rows.loc[rows["lowest"].astype(bool), "branch"]))
+    rows = rows.copy()
+    rows.loc[low, "stop"] = rows.loc[low, "stop"].astype(str) + note
+    return rows

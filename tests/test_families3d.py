@@ -18,11 +18,12 @@ CASE = {"name": "t", "geometry": "axisymmetric",
 
 
 def _table(fs, energies, slopes, branch="axisymmetric", full=None):
-    rows = [{"f": f, "branch": branch, "lowest": True, "dE_el": e, "gamma_eq": g,
-             "full_wrap": False, "stop": ""} for f, e, g in zip(fs, energies, slopes, strict=True)]
+    rows = [{"f": f, "branch": branch, "lowest": True, "dE_el": e, "gamma_eq": g, "converged": True,
+             "full_wrap": False, "stop": "", "geometry": "axisymmetric"}
+            for f, e, g in zip(fs, energies, slopes, strict=True)]
     if full is not None:
-        rows.append({"f": 1.0, "branch": branch, "lowest": True, "dE_el": full,
-                     "gamma_eq": 0.0, "full_wrap": True, "stop": ""})
+        rows.append({"f": 1.0, "branch": branch, "lowest": True, "dE_el": full, "converged": True,
+                     "gamma_eq": 0.0, "full_wrap": True, "stop": "", "geometry": "axisymmetric"})
     return pd.DataFrame(rows)
 
 
@@ -53,6 +54,20 @@ def test_a_tie_goes_to_the_family_of_least_free_bending():
     out = lowest_over_families({"a": a, "b": b2}, {"a": 0.0, "b": 0.0})
     at = out[(out["f"] == 0.5)]
     assert list(at.loc[at["lowest"], "branch"]) == [f"b{SEP}axisymmetric"]
+
+
+def test_the_enveloped_row_is_that_of_the_family_whose_neck_closes():
+    """The last lowest state is a's: its enveloped state is kept, even where b's is lower (b's
+    neck does not close on a's state); b's curve ends below a's, which is reported."""
+    fs = np.array([0.0, 0.2, 0.4, 0.6, 0.8])
+    a = _table(fs, 2.0 * fs, [1.0] * 5, full=2.5)
+    b = _table(fs[:3], [0.0, 0.1, 0.2], [0.25] * 3, full=2.0)
+    out = lowest_over_families({"a": a, "b": b}, {"a": 0.0, "b": 0.0})
+    full = out[out["full_wrap"]]
+    assert len(full) == 1 and float(full["dE_el"].iloc[0]) == 2.5
+    assert float(full["gamma_eq"].iloc[0]) == pytest.approx((2.5 - 1.6) / (2 * 0.2))
+    assert out.loc[out["branch"] == f"b{SEP}axisymmetric", "stop"].str.contains(
+        "unresolved: lowest curve rises", regex=False).all()
 
 
 def test_shift_moves_a_family_above_the_other():
