@@ -62,7 +62,8 @@ _SOLVER_FILES = ("fourier.py", "free_shape.py", "geometry.py", "hessian.py", "st
 #: points never hash these, so 3D work leaves their cache keys unchanged.
 _SOLVER_FILES_3D = ("axisym.py", "elastic3d.py", "continuation3d.py", "shapes3d.py",
                     "execute3d.py", "fourier.py", "geometry.py", "tables.py", "validation.py",
-                    "lowest.py", "stops.py", "cost.py", "families3d.py")
+                    "lowest.py", "stops.py", "cost.py", "families3d.py", "ring3d.py",
+                    "ring_branch3d.py")
 
 
 def _hash_files(names: Sequence[str]) -> str:

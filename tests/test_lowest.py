@@ -82,9 +82,9 @@ COMMITTED_EXCESS_MAX = 0.01
 def test_committed_results_have_sound_lowest_curves(path):
     """Every committed profile: no drop, rise or gap in its lowest curve, except small ones
     that the run itself reported (``unresolved`` in the stops of summary.csv): nothing silent.
-    A larger rise is allowed only where the lowest branch ended because its neck was no longer
-    resolved (a resolution limit the run reports, not a state it lost: the closing neck of
-    the oblate-like vesicle at v = 0.65, docs/axisymmetric.md)."""
+    A larger rise is allowed only where the lowest branch ended because it was no longer
+    resolved (its neck or its sine tail: a resolution limit the run reports, not a state it
+    lost; the closing neck of the oblate-like vesicle at v = 0.65, docs/axisymmetric.md)."""
     found = check_table(pd.read_csv(path))
     summary = pd.read_csv(path.replace("profiles.csv", "summary.csv"))
     for (v, k, sigma), viol in found:
@@ -93,7 +93,7 @@ def test_committed_results_have_sound_lowest_curves(path):
         assert stops["stop"].str.contains(viol.describe(), regex=False).any(), \
             f"v={v} k={k} sigma={sigma}: {viol.describe()} not reported"
         ended = stops[np.isclose(stops["f_max"], viol.f_lo)
-                      & stops["stop"].str.contains("neck unresolved", regex=False)]
+                      & stops["stop"].str.contains(r"unresolved (?:at|beyond) f =")]
         if viol.kind == "rise" and len(ended):
             continue
         assert abs(viol.excess) < COMMITTED_EXCESS_MAX, viol.describe()
