@@ -202,3 +202,25 @@ def test_a_biconcave_family_is_seeded_and_lowest_where_it_is_lower():
                 for d in (h, -h))
     assert (up.dE_el - down.dE_el) / (2 * h) == pytest.approx(2 * mid.gamma_eq, rel=1e-4,
                                                               abs=1e-5)
+
+
+@pytest.mark.slow
+def test_a_soft_stomatocyte_relaxes_into_the_seeded_face_first_state():
+    """v = 0.65, k = 1, sigma-bar 1, 24 modes, f = 0.31: wrapped from its convex pole, the soft
+    stomatocyte gives up its invagination (tests/test_stomatocyte.py) and lands on the state
+    that seed_by_volume reaches from the v = 0.95 oblate: one whole energy k B_free + dE_el
+    (to 1e-7) by two unrelated paths, so the stomatocyte family adds no state of its own
+    there (docs/findings.md)."""
+    from nlp.axisym import Numerics3D
+    from nlp.elastic3d import ElasticVesicle3D, solve_elastic3d
+    from nlp.families3d import seed_by_volume
+
+    num = Numerics3D(modes=24)
+    seeded = seed_by_volume(0.65, 1.0, 1.0, "oblate", 0.31, num)
+    whole = seeded.dE_el + ElasticVesicle3D(0.65, 1.0, "oblate").free_bending(24)
+    sto, st = ElasticVesicle3D(0.65, 1.0, "stomatocyte"), None
+    for f in (0.06, 0.11, 0.16, 0.21, 0.26, 0.31):
+        st = solve_elastic3d(sto, 1.0, f, numerics=num, guess=st)
+        assert st.converged
+    assert st.dE_el + sto.free_bending(24) == pytest.approx(whole, abs=1e-7)
+    assert st.gamma_eq == pytest.approx(seeded.gamma_eq, abs=1e-6)
