@@ -5,8 +5,8 @@ starts from: prolate and oblate are families of its *states*, not two particles.
 profile (:func:`nlp.continuation3d.energy_profile3d`) measures dE_el from its own free shape,
 so the families are compared by their whole elastic energy k B_free(family) + dE_el (units
 pi kappa2). :func:`lowest_over_families` puts the profiles of the families on one reference,
-the followed free shape of least bending, and marks the lowest state at every f over all of
-them; that is the profile of ``family: lowest`` (cases/vesicle3d.yaml).
+the least-bending free shape among those wrapped from the pole, and marks the lowest state at
+every f over all of them; that is the profile of ``family: lowest`` (cases/vesicle3d.yaml).
 
 Families whose free shape is convex at its lower pole are wrapped from it
 (:func:`wrapped_families`). A biconcave free shape (the oblate one from v ~ 0.88 down) first
@@ -28,10 +28,12 @@ import pandas as pd
 
 from .lowest import violations
 
-#: The ``family`` of a vesicle sweep point that is the lowest over :func:`wrapped_families`.
+#: The ``family`` of a vesicle sweep point that is the lowest over :func:`wrapped_families`
+#: and :func:`seeded_families`.
 LOWEST = "lowest"
 #: The free-shape families a ``family: lowest`` point may be wrapped from (the stomatocyte
-#: wraps only to its rim: docs/axisymmetric.md).
+#: wraps only to its rim, and a soft one relaxes at once onto the oblate's seeded state:
+#: docs/findings.md).
 CANDIDATES = ("prolate", "oblate")
 #: Two families' states at the same f are the same state within this (pi kappa2): a soft
 #: vesicle reached from either free shape is one state (test_families3d), and the lowest flag
