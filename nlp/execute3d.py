@@ -158,16 +158,23 @@ def _lowest_profile3d(case: Case, point: SweepPoint) -> tuple[pd.DataFrame, pd.D
     tables, states = {}, {}
     for family in (f for f in families if f in shifts):
         _add(tables, states, family, _family_profile(case, point, particle3d_of(point, family)))
+    missing = []
     for family in seeded:
         seed = _seed(case, point, family)
-        if seed is not None:
+        try:
+            if seed is None:
+                raise RuntimeError("its continuation in v did not converge")
             _add(tables, states, family,
                  _family_profile(case, point, particle3d_of(point, family), seed))
+        except RuntimeError as err:       # said in every stop: the lowest may be missed
+            missing.append(f"family {family} not followed: no seeded state ({err})")
     reference = particle3d_of(point, min(families, key=lambda f: shifts.get(f, math.inf)))
     ident = {"shape": "vesicle", "family": LOWEST,
              "aspect_ratio": float(reference.aspect_ratio)}
-    shifts = {f: shifts[f] for f in tables}
-    return _finish(case, lowest_over_families(tables, shifts), states, ident)
+    table = lowest_over_families(tables, {f: shifts[f] for f in tables})
+    if missing:
+        table["stop"] = table["stop"].astype(str) + "; " + "; ".join(missing)
+    return _finish(case, table, states, ident)
 
 
 def _add(tables: dict, states: dict, family: str, found: tuple[pd.DataFrame, dict]) -> None:

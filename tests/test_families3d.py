@@ -224,3 +224,16 @@ def test_a_soft_stomatocyte_relaxes_into_the_seeded_face_first_state():
         assert st.converged
     assert st.dE_el + sto.free_bending(24) == pytest.approx(whole, abs=1e-7)
     assert st.gamma_eq == pytest.approx(seeded.gamma_eq, abs=1e-6)
+
+
+def test_a_family_that_cannot_be_seeded_is_reported_in_every_stop(monkeypatch):
+    """If the continuation in v fails, the table says that the oblate family is not followed
+    (its lowest curve may then miss that family's states), instead of dropping it silently."""
+    from nlp.execute3d import compute_profile3d
+
+    monkeypatch.setattr("nlp.execute3d.seed_by_volume", lambda *args: None)
+    case = parse_case({**CASE, "particle": {**CASE["particle"], "reduced_volume": [0.8]}})
+    table, _ = compute_profile3d(case, case.sweep()[0])
+    assert set(table["branch"].str.split(SEP).str[0]) == {"prolate"}
+    assert table["stop"].str.contains("family oblate not followed: no seeded state",
+                                      regex=False).all()
