@@ -742,6 +742,15 @@ def particle_meridian(particle: Particle3D, tau: np.ndarray) -> tuple[np.ndarray
     return _meridian_np(particle, tau)
 
 
+def pole_curvature(particle) -> float:
+    """dpsi/ds at the lower pole (1/a): q / b for a spheroid (b, b, q b), the meridian's value
+    for a particle given by its meridian (``general``, also an elastic vesicle's free shape);
+    < 0 where the particle is concave there (a biconcave shape)."""
+    if particle.general:
+        return float(particle_meridian(particle, np.array([0.0]))[3][0])
+    return particle.aspect_ratio / particle.b
+
+
 def meridian(state: State3D, points: int = 181) -> dict[str, np.ndarray]:
     """The meridian section of a state (lengths in a, r >= 0): ``particle`` (points x 2, pole
     to pole, r and z), ``contact`` (the cap from the lower pole to the edge) and ``membrane``

@@ -25,7 +25,7 @@ from .axisym import (
     Particle3D,
     State3D,
     check_sigma,
-    particle_meridian,
+    pole_curvature,
 )
 from .cost import ProfileStats, Solve
 from .elastic3d import ElasticVesicle3D, enveloped_energy, solve_any3d
@@ -286,8 +286,7 @@ def energy_profile3d(particle: Particle3D, sigma: float, *, f_start: float = 0.0
     if not 0.0 < f_start < 0.5:
         raise ValueError(f"f_start must be in (0, 0.5), got {f_start!r}")
     numerics = numerics or Numerics3D(modes=check_modes(modes))
-    ring = seed is None and particle.general and float(
-        particle_meridian(particle, np.array([0.0]))[3][0]) < 0.0
+    ring = seed is None and particle.general and pole_curvature(particle) < 0.0
     if ring and isinstance(particle, ElasticVesicle3D):
         raise ValueError("particle: an elastic vesicle concave at its lower pole first touches "
                          "the membrane along a ring, which is modelled for rigid particles "
@@ -336,12 +335,19 @@ def _seeded(solve: _Solver3D, grid: np.ndarray, seed: State3D,
     st = solve(seed.f, guess=seed)
     if not (st.converged and _unresolved_why(st, True) is None):
         raise RuntimeError(f"seed at f = {seed.f:.4f} does not re-solve ({st.status})")
-    up = np.r_[st.f, grid[grid > st.f + 1e-12]]
-    down = np.r_[st.f, grid[grid < st.f - 1e-12][::-1]]
-    rules = BRANCH_RULES["seeded"].grid
-    s_up, why_up, _ = _sweep(solve, up, st, rules)
-    s_down, why_down, _ = _sweep(solve, down, st, rules)
-    return {"seeded": {**s_down, **s_up}}, {"seeded": f"up: {why_up}; down: {why_down}"}
+    states, stop = _both_ways(solve, grid, st, BRANCH_RULES["seeded"].grid)
+    return {"seeded": states}, {"seeded": stop}
+
+
+def _both_ways(solve: _Solver3D, grid: np.ndarray, start: State3D, rules: SweepRules,
+               ) -> tuple[dict[float, State3D], str]:
+    """:func:`_sweep` from ``start`` up and down the grid: the states by f (``start``'s own f
+    included) and the stop ``up: ...; down: ...``."""
+    up = np.r_[start.f, grid[grid > start.f]]
+    down = np.r_[start.f, grid[grid < start.f][::-1]]
+    s_up, why_up, _ = _sweep(solve, up, start, rules)
+    s_down, why_down, _ = _sweep(solve, down, start, rules)
+    return {**s_down, **s_up}, f"up: {why_up}; down: {why_down}"
 
 
 def _ring_then_cap(solve: _Solver3D, grid: np.ndarray,
@@ -382,13 +388,9 @@ def _narrow_neck(solve: _Solver3D, grid: np.ndarray, landing: State3D, rules: Sw
     reports, ``TAIL_TOL``)."""
     st = solve(landing.f, guess=landing, cover=rules.cover)
     start = st if st.converged and st.dE_el <= landing.dE_el + DISTINCT else landing
-    up = np.r_[start.f, grid[grid > start.f]]
-    down = np.r_[start.f, grid[grid < start.f][::-1]]
-    s_up, why_up, _ = _sweep(solve, up, start, rules)
-    s_down, why_down, _ = _sweep(solve, down, start, rules)
+    both, stop = _both_ways(solve, grid, start, rules)
     on_grid = set(map(float, grid))
-    states = {f: s for f, s in {**s_down, **s_up}.items() if f in on_grid}
-    stop = f"up: {why_up}; down: {why_down}"
+    states = {f: s for f, s in both.items() if f in on_grid}
     tail = max((spectral_tail(s) for s in states.values()), default=0.0)
     if tail > TAIL_TOL:
         stop += (f"; under-resolved: sine tail up to {tail:.1e} > {TAIL_TOL:g} (the neck over "

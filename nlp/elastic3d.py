@@ -69,6 +69,7 @@ from .axisym import (
     node_grading,
     outer_membrane,
     particle_meridian,
+    pole_curvature,
     run_ipopt,
     solve_state3d,
     tail_coefficient,
@@ -506,10 +507,7 @@ def onset_elastic3d(particle) -> float:
     of its bending moment, 16 k c (c - c') f; the minimum over c' is at c' = k c / (k + 1) and
     gives dE_el = 8 c^2 f k / (k + 1) (the 3D analogue of nlp.onset's kappa^2 k / (k + 1))."""
     shape = particle.rigid if isinstance(particle, ElasticVesicle3D) else particle
-    if shape.general:
-        c = float(particle_meridian(shape, np.array([0.0]))[3][0])
-    else:
-        c = shape.aspect_ratio / shape.b
+    c = pole_curvature(shape)
     k = particle.stiffness_ratio
     return 4.0 * c * c * (1.0 if math.isinf(k) else k / (k + 1.0))
 

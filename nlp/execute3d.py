@@ -81,12 +81,11 @@ def onset(particle) -> float:
     k / (k + 1) for an elastic vesicle (:func:`nlp.elastic3d.onset_elastic3d`); a rigid particle
     concave at its pole first touches along a ring: (c1 + c2)^2 there
     (:func:`nlp.ring3d.onset_ring3d`)."""
-    from .axisym import Particle3D, particle_meridian
+    from .axisym import Particle3D, pole_curvature
     from .elastic3d import onset_elastic3d
     from .ring3d import onset_ring3d
 
-    if isinstance(particle, Particle3D) and particle.general and float(
-            particle_meridian(particle, np.array([0.0]))[3][0]) < 0.0:
+    if isinstance(particle, Particle3D) and particle.general and pole_curvature(particle) < 0.0:
         return onset_ring3d(particle)
     return onset_elastic3d(particle)
 

@@ -48,15 +48,11 @@ def wrapped_families(v: float) -> tuple[str, ...]:
     lower pole (dpsi/ds >= 0 there), in that order; ``("prolate",)`` at v = 1 (the sphere)."""
     if v == 1.0:
         return CANDIDATES[:1]
-    from .axisym import particle_meridian  # the solver side, loaded only when solving
+    from .axisym import pole_curvature  # the solver side, loaded only when solving
     from .elastic3d import ElasticVesicle3D
 
-    out = []
-    for family in CANDIDATES:
-        shape = ElasticVesicle3D(v, 1.0, family).rigid
-        if float(particle_meridian(shape, np.array([0.0]))[3][0]) >= 0.0:
-            out.append(family)
-    return tuple(out)
+    return tuple(fam for fam in CANDIDATES
+                 if pole_curvature(ElasticVesicle3D(v, 1.0, fam).rigid) >= 0.0)
 
 
 def reference_shift(v: float, k: float, families: tuple[str, ...], modes: int,

@@ -60,6 +60,9 @@ from .axisym import (
     particle_meridian,
     tail_coefficient,
 )
+from .axisym import (
+    pole_curvature as axisym_pole_curvature,
+)
 from .fourier import SineRegion, gauss_legendre, integration_matrix
 from .geometry import depth_inside
 from .validation import check_modes, check_wrapping_degree
@@ -240,8 +243,9 @@ def _check_general(particle: object) -> Particle3D:
 
 
 def pole_curvature(particle: Particle3D) -> float:
-    """dpsi/ds at the lower pole (1/a): < 0 where the particle is concave there."""
-    return float(particle_meridian(_check_general(particle), np.array([0.0]))[3][0])
+    """dpsi/ds at the lower pole (1/a) of a particle given by its meridian
+    (:func:`nlp.axisym.pole_curvature`): < 0 where the particle is concave there."""
+    return axisym_pole_curvature(_check_general(particle))
 
 
 @lru_cache(maxsize=32)
