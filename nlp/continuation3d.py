@@ -362,11 +362,11 @@ def _ring_then_cap(solve: _Solver3D, grid: np.ndarray,
         raise RuntimeError(f"ring contact does not close at the pole: {ring.stop.text()}")
     above = grid[grid > ring.f_close]
     st = solve(float(above[0]), guess=ring.cap_state)
-    if not st.converged:
+    if not (st.converged and _unresolved_why(st, True) is None):
         raise RuntimeError(f"no cap state at f = {above[0]:.4f} after the ring closed")
-    branches, stops = _seeded(solve, grid, st)
-    return ({"ring": {s.f: s for s in ring.states}, "axisymmetric": branches["seeded"]},
-            {"ring": ring.stop.text(), "axisymmetric": stops["seeded"]})
+    cap, stop = _both_ways(solve, grid, st, BRANCH_RULES["axisymmetric"].grid)
+    return ({"ring": {s.f: s for s in ring.states}, "axisymmetric": cap},
+            {"ring": ring.stop.text(), "axisymmetric": stop})
 
 
 def landing_branch(landing: State3D) -> str:
