@@ -33,7 +33,7 @@ from typing import Any, NoReturn
 import numpy as np
 import yaml
 
-from .families3d import LOWEST
+from .families3d import CANDIDATES, LOWEST
 from .numerics import Numerics
 from .units import PhysicalUnits, UnitsError
 from .validation import (
@@ -516,7 +516,7 @@ def _vesicle3d(src: str, at: str, p: Mapping[str, Any], ks: tuple) -> tuple[tupl
     fams = tuple(dict.fromkeys(fam if isinstance(fam, list) else [fam]))
     for i, x in enumerate(fams):
         _choice(src, f"{at}.family" + (f"[{i}]" if isinstance(fam, list) else ""), x,
-                ("prolate", "oblate", LOWEST))
+                (*CANDIDATES, LOWEST))
     pairs = [(v, x) for x in fams for v in vs]
     return (tuple(v for v, _ in pairs), ks, (None,) * len(pairs),
             tuple(x for _, x in pairs))
