@@ -996,7 +996,7 @@ def _check_design_particle(src: str, particle: Any, key: str, shape: str) -> Non
     family = particle.get("family")
     if isinstance(family, list) and len(family) != 1:
         _fail(src, "particle.family", "exactly one family with design:", family,
-              "prolate or oblate")
+              "prolate, oblate or lowest")
 
 
 def _check_design_values(src: str, top: Mapping[str, Any], case: Case) -> None:
